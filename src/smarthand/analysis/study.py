@@ -1,0 +1,107 @@
+"""The paper's comparison: every finger under every controller, with metrics and health checks."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from smarthand.analysis.metrics import Metrics, tracking_metrics
+from smarthand.control.controllers import lqr_riccati
+from smarthand.control.error_response import pid_overshoot_pct, pid_poles
+from smarthand.control.riccati import definiteness
+from smarthand.models.scenario import Scenario
+from smarthand.simulation.closed_loop import SimulationResult, scenario_reference, simulate_scenario
+
+__all__ = ["StudyResult", "run_study", "weight_checks"]
+
+
+@dataclass(frozen=True)
+class StudyResult:
+    """Runs keyed ``"controller/finger"``, their metrics, and the checks made on the way.
+
+    Attributes
+    ----------
+    runs : dict of str to SimulationResult
+    metrics : dict of str to Metrics
+    checks : dict
+        ``weights`` (definiteness of each Q, R, F), ``riccati`` (symmetry and
+        semidefiniteness of P(t)), ``pid_closed_form`` (poles and the
+        overshoot predicted by the linear error dynamics).
+    warnings : list of str
+        Findings a user should see (e.g. an indefinite Q).
+    """
+
+    runs: dict[str, SimulationResult]
+    metrics: dict[str, Metrics]
+    checks: dict
+    warnings: list[str] = field(default_factory=list)
+
+
+def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
+    """Definiteness of every LQR weight of `scenario`, and the warnings it calls for."""
+    out: dict = {}
+    warnings: list[str] = []
+    for name, w in scenario.lqr.items():
+        out[name] = {}
+        for key, M in (("Q", w.Q), ("R", w.R), ("F", w.F)):
+            lam = np.linalg.eigvalsh(M)
+            out[name][key] = {"definiteness": definiteness(M), "min_eigenvalue": float(lam[0])}
+        if out[name]["Q"]["definiteness"] == "indefinite":
+            warnings.append(
+                f"LQR weight Q of finger {name!r} is indefinite (smallest eigenvalue "
+                f"{out[name]['Q']['min_eigenvalue']:.4g}): the cost is not a sum of squares; "
+                "run anyway because controllers.lqr.allow_indefinite_q = true"
+            )
+    return out, warnings
+
+
+def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr"),
+              fingers: Sequence[str] | None = None,
+              progress: Callable[[str, SimulationResult], None] | None = None) -> StudyResult:
+    """Simulate every finger under every controller and measure each run.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controllers : sequence of str
+        Registered controller names.
+    fingers : sequence of str, optional
+        Default: every finger of the scenario.
+    progress : callable, optional
+        Called as ``progress(key, result)`` after each run.
+    """
+    fingers = list(scenario.fingers) if fingers is None else list(fingers)
+    weights, warnings = weight_checks(scenario)
+    riccati = {}
+    for name in fingers:
+        if "lqr" in controllers:
+            ric = lqr_riccati(scenario, name)
+            riccati[name] = {"success": ric.success, "max_asymmetry": ric.max_asymmetry,
+                             "min_eigenvalue_P": ric.min_eigenvalue, "P_positive_semidefinite": ric.positive_semidefinite}
+            if not ric.positive_semidefinite:
+                warnings.append(f"Riccati solution P(t) of finger {name!r} is not positive semidefinite "
+                                f"(smallest eigenvalue {ric.min_eigenvalue:.4g})")
+    runs: dict[str, SimulationResult] = {}
+    metrics: dict[str, Metrics] = {}
+    for name in fingers:
+        ref = scenario_reference(scenario, name)
+        for ctrl in controllers:
+            key = f"{ctrl}/{name}"
+            res = simulate_scenario(scenario, name, ctrl, reference=ref)
+            runs[key] = res
+            metrics[key] = tracking_metrics(res.t, res.e, res.tau)
+            if not res.success:
+                warnings.append(f"run {key} stopped early: {res.message}")
+            if progress is not None:
+                progress(key, res)
+    p = scenario.pid
+    poles = pid_poles(p.kp, p.ki, p.kd)
+    checks = {
+        "weights": weights,
+        "riccati": riccati,
+        "pid_closed_form": {"poles_real": poles.real.tolist(), "poles_imag": poles.imag.tolist(),
+                            "overshoot_pct": pid_overshoot_pct(p.kp, p.ki, p.kd)},
+    }
+    return StudyResult(runs=runs, metrics=metrics, checks=checks, warnings=warnings)

@@ -1,0 +1,106 @@
+"""Writing results safely: atomic files and directories, CSV, JSON and Markdown tables."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import math
+import os
+import shutil
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from smarthand._validation import SmarthandError
+from smarthand.simulation.closed_loop import SimulationResult
+
+__all__ = ["atomic_directory", "atomic_file", "csv_text", "json_text", "OutputExistsError"]
+
+
+class OutputExistsError(SmarthandError):
+    """The output path exists and ``--force`` was not given."""
+
+
+def _check_target(path: Path, force: bool) -> None:
+    if path.exists() and not force:
+        kind = "directory" if path.is_dir() else "file"
+        raise OutputExistsError(f"output {kind} {str(path)!r} already exists; pass --force to replace it")
+
+
+@contextlib.contextmanager
+def atomic_directory(path: Path, *, force: bool = False) -> Iterator[Path]:
+    """Yield a temporary directory beside `path`; on success it replaces `path` whole.
+
+    On any exception (including Ctrl-C) the temporary directory is removed and
+    `path` is left as it was.
+    """
+    path = Path(path)
+    _check_target(path, force)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=path.parent))
+    try:
+        yield tmp
+        if path.exists():
+            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=path.parent))
+            os.replace(path, old / path.name)
+            os.replace(tmp, path)
+            shutil.rmtree(old, ignore_errors=True)
+        else:
+            os.replace(tmp, path)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def atomic_file(path: Path, text: str, *, force: bool = True) -> None:
+    """Write `text` to `path` through a temporary file and a rename."""
+    path = Path(path)
+    _check_target(path, force)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+
+
+def csv_text(result: SimulationResult) -> str:
+    """A run as CSV: ``t, q_des_1..n, q_1..n, dq_1..n, e_1..n, tau_1..n`` (s, rad, rad/s, rad, N m).
+
+    Numbers are written with 17 significant digits, so they read back bit for bit.
+    """
+    n = result.q.shape[1]
+    cols = ["t"] + [f"{name}_{j + 1}" for name in ("q_des", "q", "dq", "e", "tau") for j in range(n)]
+    data = np.column_stack([result.t, result.q_des, result.q, result.dq, result.e, result.tau])
+    lines = [",".join(cols)]
+    lines += [",".join(f"{v:.17g}" for v in row) for row in data]
+    return "\n".join(lines) + "\n"
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    if isinstance(value, (np.floating, float)):
+        v = float(value)
+        return v if math.isfinite(v) else None  # JSON has no inf: null, documented as "not settled"
+    if isinstance(value, (np.integer,)):
+        return int(value)
+    if isinstance(value, np.bool_):
+        return bool(value)
+    return value
+
+
+def json_text(obj: Any) -> str:
+    """Strict JSON (non-finite numbers become null), indented."""
+    return json.dumps(_jsonable(obj), indent=2, allow_nan=False) + "\n"

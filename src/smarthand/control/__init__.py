@@ -1,0 +1,36 @@
+"""Control: feedback linearization, finite-time LQR, PID and the controller registry (eqs. 24-40)."""
+
+from smarthand.control.controllers import (
+    CONTROLLERS,
+    Controller,
+    FeedbackLinearized,
+    LQROuterLoop,
+    OuterLoop,
+    PIDOuterLoop,
+    lqr_riccati,
+    make_controller,
+    register_controller,
+)
+from smarthand.control.error_response import pid_error_response, pid_overshoot_pct, pid_poles
+from smarthand.control.linearization import computed_torque, error_dynamics
+from smarthand.control.riccati import RiccatiSolution, definiteness, solve_differential_riccati
+
+__all__ = [
+    "CONTROLLERS",
+    "Controller",
+    "FeedbackLinearized",
+    "LQROuterLoop",
+    "OuterLoop",
+    "PIDOuterLoop",
+    "RiccatiSolution",
+    "computed_torque",
+    "definiteness",
+    "error_dynamics",
+    "lqr_riccati",
+    "make_controller",
+    "pid_error_response",
+    "pid_overshoot_pct",
+    "pid_poles",
+    "register_controller",
+    "solve_differential_riccati",
+]

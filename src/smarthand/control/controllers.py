@@ -1,0 +1,177 @@
+r"""Controllers behind one protocol, and their registry.
+
+A controller maps the time, the measured state, the reference and its own
+internal state ``z`` (e.g. the integral of the error) to joint torques, and
+gives the rate of ``z``. The two controllers of the paper are feedback
+linearized (`FeedbackLinearized`): they pick the outer-loop input
+``u = de''`` and the torque follows from eq. 32,
+
+* ``pid``: :math:`u = -(K_P e + K_I \int e\,dt + K_D \dot e)`, i.e.
+  :math:`\tau = M(q)(\ddot q_d + K_P e + K_I\int e + K_D\dot e) + N(q,\dot q)`;
+* ``lqr``: :math:`u = -K(t)\,[e, \dot e]` with :math:`K(t) = R^{-1}B^TP(t)`
+  from the differential Riccati equation (eqs. 36-40).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smarthand._validation import SmarthandError
+from smarthand.control.linearization import computed_torque, error_dynamics
+from smarthand.control.riccati import RiccatiSolution, solve_differential_riccati
+from smarthand.models.finger import Finger
+from smarthand.models.scenario import Scenario
+
+__all__ = [
+    "Controller",
+    "OuterLoop",
+    "FeedbackLinearized",
+    "PIDOuterLoop",
+    "LQROuterLoop",
+    "CONTROLLERS",
+    "register_controller",
+    "lqr_riccati",
+    "make_controller",
+]
+
+Reference = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+
+
+class Controller(Protocol):
+    """What the simulator needs from a controller."""
+
+    name: str
+    n_internal: int
+
+    def torque(self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference,
+               z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Joint torques [N m], shape (n,)."""
+        ...
+
+    def internal_rate(self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference,
+                      z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Rate of the internal state, shape (n_internal,)."""
+        ...
+
+
+class OuterLoop(Protocol):
+    """An outer-loop law on the linearized error dynamics :math:`\\ddot e = u`."""
+
+    n_internal: int
+
+    def input(self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Commanded error acceleration ``u`` [rad/s^2], shape (n,)."""
+        ...
+
+    def internal_rate(self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Rate of the internal state."""
+        ...
+
+
+@dataclass(frozen=True)
+class PIDOuterLoop:
+    """:math:`u = -(K_P e + K_I z + K_D \\dot e)` with :math:`\\dot z = e` (diagonal gains)."""
+
+    kp: float
+    ki: float
+    kd: float
+    n: int
+    n_internal: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "n_internal", self.n)
+
+    def input(self, t, e, de, z):
+        return -(self.kp * e + self.ki * z + self.kd * de)
+
+    def internal_rate(self, t, e, de, z):
+        return e
+
+
+@dataclass(frozen=True)
+class LQROuterLoop:
+    """:math:`u^* = -K(t)\\,[e, \\dot e]` from a `RiccatiSolution` (eq. 36)."""
+
+    riccati: RiccatiSolution
+    n_internal: int = 0
+
+    def input(self, t, e, de, z):
+        return -self.riccati.K_at(t) @ np.concatenate([e, de])
+
+    def internal_rate(self, t, e, de, z):
+        return np.zeros(0)
+
+
+@dataclass(frozen=True)
+class FeedbackLinearized:
+    """Computed torque around an outer loop: :math:`\\tau = M(q)(\\ddot q_d - u) + N(q, \\dot q)` (eq. 32)."""
+
+    name: str
+    finger: Finger
+    outer: OuterLoop
+    g: float
+
+    @property
+    def n_internal(self) -> int:
+        return self.outer.n_internal
+
+    def torque(self, t, q, dq, ref, z):
+        q_d, dq_d, ddq_d = ref
+        u = self.outer.input(t, q_d - q, dq_d - dq, z)
+        return computed_torque(self.finger, q, dq, ddq_d, u, g=self.g)
+
+    def internal_rate(self, t, q, dq, ref, z):
+        q_d, dq_d, _ = ref
+        return self.outer.internal_rate(t, q_d - q, dq_d - dq, z)
+
+
+ControllerFactory = Callable[[Scenario, str], Controller]
+CONTROLLERS: dict[str, ControllerFactory] = {}
+
+
+def register_controller(name: str) -> Callable[[ControllerFactory], ControllerFactory]:
+    """Decorator adding a factory ``factory(scenario, finger_name) -> Controller`` to `CONTROLLERS`."""
+
+    def deco(factory: ControllerFactory) -> ControllerFactory:
+        CONTROLLERS[name] = factory
+        return factory
+
+    return deco
+
+
+def make_controller(name: str, scenario: Scenario, finger_name: str) -> Controller:
+    """Build the registered controller `name` for one finger of `scenario`."""
+    if name not in CONTROLLERS:
+        raise SmarthandError(f"`controller` must be one of {sorted(CONTROLLERS)}, got {name!r}")
+    if finger_name not in scenario.fingers:
+        raise SmarthandError(f"`finger` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
+    return CONTROLLERS[name](scenario, finger_name)
+
+
+@register_controller("pid")
+def _pid(scenario: Scenario, finger_name: str) -> Controller:
+    finger = scenario.fingers[finger_name].finger
+    g = scenario.pid
+    return FeedbackLinearized("pid", finger, PIDOuterLoop(g.kp, g.ki, g.kd, finger.n_joints), scenario.gravity)
+
+
+def lqr_riccati(scenario: Scenario, finger_name: str) -> RiccatiSolution:
+    """The Riccati solution of one finger's LQR over the scenario's horizon."""
+    finger = scenario.fingers[finger_name].finger
+    w = scenario.lqr[finger_name]
+    A, B = error_dynamics(finger.n_joints)
+    return solve_differential_riccati(A, B, w.Q, w.R, w.F, scenario.t0, scenario.tf)
+
+
+@register_controller("lqr")
+def _lqr(scenario: Scenario, finger_name: str) -> Controller:
+    finger = scenario.fingers[finger_name].finger
+    ric = lqr_riccati(scenario, finger_name)
+    if not ric.success:
+        raise SmarthandError(f"the Riccati equation of finger {finger_name!r} could not be integrated: {ric.message}")
+    return FeedbackLinearized("lqr", finger, LQROuterLoop(ric), scenario.gravity)

@@ -1,0 +1,67 @@
+r"""Closed-form tracking-error responses under perfect feedback linearization.
+
+With :math:`\ddot e = u` exactly, each controller's error obeys a linear ODE.
+For the PID, with :math:`z = \int e\,dt`, every joint obeys
+
+.. math:: \dddot z + K_D \ddot z + K_P \dot z + K_I z = 0,
+
+with characteristic polynomial :math:`s^3 + K_D s^2 + K_P s + K_I`
+(paper gains: roots :math:`-99.0` and :math:`-0.49995 \pm 0.87187j`, a
+lightly damped pair, :math:`\zeta \approx 0.50`, hence the overshoot and
+oscillation of figures 5-6). From :math:`e(0) = e_0`, :math:`\dot e(0) = 0`,
+:math:`z(0) = 0` the response is :math:`e(t) = e_0\,\epsilon(t)` with a shape
+:math:`\epsilon` common to every joint, so the overshoot in percent is the same
+for every joint.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import expm
+from scipy.optimize import minimize_scalar
+
+__all__ = ["pid_error_matrix", "pid_error_response", "pid_overshoot_pct", "pid_poles"]
+
+
+def pid_error_matrix(kp: float, ki: float, kd: float) -> NDArray[np.float64]:
+    """State matrix of ``[z, e, de]`` for one joint under PID, shape (3, 3)."""
+    return np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -kp, -kd]])
+
+
+def pid_poles(kp: float, ki: float, kd: float) -> NDArray[np.complex128]:
+    """Roots of :math:`s^3 + K_D s^2 + K_P s + K_I`."""
+    return np.roots([1.0, kd, kp, ki])
+
+
+def pid_error_response(kp: float, ki: float, kd: float, e0: ArrayLike, de0: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
+    """Exact error :math:`e(t)` per joint, shape ``t.shape + (n,)`` [rad], with ``z(0) = 0``."""
+    t = np.asarray(t, dtype=float)
+    e0 = np.atleast_1d(np.asarray(e0, dtype=float))
+    de0 = np.atleast_1d(np.asarray(de0, dtype=float))
+    A = pid_error_matrix(kp, ki, kd)
+    x0 = np.stack([np.zeros_like(e0), e0, de0])  # (3, n)
+    Phi = np.array([expm(A * (ti - t.flat[0])) for ti in t.ravel()]) if t.size else np.zeros((0, 3, 3))
+    return (Phi[:, 1, :] @ x0).reshape(t.shape + e0.shape)
+
+
+def pid_overshoot_pct(kp: float, ki: float, kd: float, *, horizon: float = 60.0) -> float:
+    r"""Overshoot [%] of the error from :math:`e(0)=1`, :math:`\dot e(0)=0`, :math:`z(0)=0`.
+
+    The largest value of :math:`-e(t)` on ``[0, horizon]``, found by a dense
+    scan refined with a bounded scalar minimisation.
+    """
+    A = pid_error_matrix(kp, ki, kd)
+    x0 = np.array([0.0, 1.0, 0.0])
+
+    def e(t: float) -> float:
+        return float((expm(A * t) @ x0)[1])
+
+    ts = np.linspace(0.0, horizon, 6001)
+    vals = np.array([e(t) for t in ts])
+    i = int(np.argmin(vals))
+    if vals[i] >= 0:
+        return 0.0
+    lo, hi = ts[max(i - 1, 0)], ts[min(i + 1, len(ts) - 1)]
+    res = minimize_scalar(e, bounds=(lo, hi), method="bounded", options={"xatol": 1e-12})
+    return 100.0 * max(0.0, -min(res.fun, vals[i]))

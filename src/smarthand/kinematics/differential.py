@@ -1,0 +1,87 @@
+r"""Joint rates from fingertip rates through the Jacobian (eqs. 14-15).
+
+For a coupled finger, :math:`q = S\theta` and the square map is
+:math:`J_\theta = J S`: :math:`\dot\theta = J_\theta^{-1} v` and
+:math:`\ddot\theta = J_\theta^{-1}(a - \dot J_\theta \dot\theta)`, then
+:math:`\dot q = S\dot\theta`, :math:`\ddot q = S\ddot\theta`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smarthand._validation import SmarthandError
+from smarthand.kinematics.forward import coupled_jacobian, jacobian_dot
+from smarthand.models.finger import Finger
+
+__all__ = ["joint_velocities", "joint_accelerations", "SingularConfigurationError"]
+
+#: Smallest admissible ratio of the singular values of J S; below it the
+#: configuration is treated as singular (a straight finger, the reach boundary).
+MIN_CONDITION_RATIO = 1e-8
+
+
+class SingularConfigurationError(SmarthandError):
+    """The Jacobian is singular or nearly so, and joint rates are undefined."""
+
+
+def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    Jt = coupled_jacobian(finger, q)
+    if Jt.shape[-2] != Jt.shape[-1]:
+        raise SmarthandError(
+            f"finger {finger.name!r} has {Jt.shape[-1]} independent coordinates; joint rates from fingertip "
+            "rates need exactly 2 (use a coupling)"
+        )
+    s = np.linalg.svd(Jt, compute_uv=False)
+    ratio = s[..., -1] / s[..., 0]
+    if np.any(ratio < MIN_CONDITION_RATIO):
+        bad = np.unravel_index(np.argmin(ratio), ratio.shape) if ratio.ndim else ()
+        raise SingularConfigurationError(
+            f"the Jacobian of finger {finger.name!r} is singular at q = {np.round(q[bad], 6).tolist()} rad "
+            f"(singular-value ratio {ratio[bad]:.2e} < {MIN_CONDITION_RATIO:.0e}); "
+            "the fingertip velocity does not determine the joint rates there"
+        )
+    return np.linalg.solve(Jt, rhs[..., None])[..., 0]
+
+
+def joint_velocities(finger: Finger, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+    """Joint rates that give fingertip velocity `v` at `q` (eq. 14).
+
+    Parameters
+    ----------
+    q : array_like, shape (..., n)
+        Joint angles [rad].
+    v : array_like, shape (..., 2)
+        Fingertip velocity [m/s].
+
+    Returns
+    -------
+    dq : ndarray, shape (..., n)
+        [rad/s], consistent with the coupling.
+    """
+    q = np.asarray(q, dtype=float)
+    dtheta = _solve(finger, q, np.asarray(v, dtype=float))
+    return dtheta @ finger.coupling_matrix.T
+
+
+def joint_accelerations(finger: Finger, q: ArrayLike, dq: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
+    """Joint accelerations that give fingertip acceleration `a` (eq. 15).
+
+    Parameters
+    ----------
+    q, dq : array_like, shape (..., n)
+        Joint angles [rad] and rates [rad/s].
+    a : array_like, shape (..., 2)
+        Fingertip acceleration [m/s^2].
+
+    Returns
+    -------
+    ddq : ndarray, shape (..., n)
+        [rad/s^2].
+    """
+    q = np.asarray(q, dtype=float)
+    dq = np.asarray(dq, dtype=float)
+    dJq = (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
+    ddtheta = _solve(finger, q, np.asarray(a, dtype=float) - dJq)
+    return ddtheta @ finger.coupling_matrix.T

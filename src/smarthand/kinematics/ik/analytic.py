@@ -1,0 +1,54 @@
+"""Closed-form elbow-up inverse kinematics of a two-link finger (eqs. 10-11)."""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smarthand._validation import SmarthandError
+from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.models.finger import Finger
+
+__all__ = ["AnalyticIK", "two_link_elbow_up"]
+
+
+def two_link_elbow_up(finger: Finger, targets: NDArray[np.float64]) -> NDArray[np.float64]:
+    r"""Elbow-up solution :math:`q_2 \le 0` of a two-link finger (eqs. 10-11).
+
+    :math:`q_2 = -\arccos\frac{x^2 + y^2 - L_1^2 - L_2^2}{2 L_1 L_2}`,
+    :math:`q_1 = \operatorname{atan2}(y, x) - \operatorname{atan2}(L_2\sin q_2, L_1 + L_2\cos q_2)`,
+    with ``(x, y)`` relative to the base. ``atan2`` is the quadrant-correct form
+    of the paper's :math:`\tan^{-1}(Y/X)`. Targets out of reach get the arccos
+    argument clipped to [-1, 1]: the closest configuration, to be flagged by the caller.
+
+    Returns
+    -------
+    q : ndarray, shape (m, 2)
+        [rad].
+    """
+    L1, L2 = finger.lengths
+    x, y = (targets - np.asarray(finger.base)).T
+    c = (x**2 + y**2 - L1**2 - L2**2) / (2 * L1 * L2)
+    q2 = -np.arccos(np.clip(c, -1.0, 1.0))
+    q1 = np.arctan2(y, x) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+    q1 = (q1 + np.pi) % (2 * np.pi) - np.pi
+    return np.stack([q1, q2], axis=-1)
+
+
+@register_ik_method("analytic")
+class AnalyticIK:
+    """The thumb's closed form: a two-link finger without coupling only."""
+
+    name = "analytic"
+
+    def __init__(self, finger: Finger, *, tolerance: float = POSITION_TOLERANCE):
+        if finger.n_joints != 2 or finger.n_independent != 2:
+            raise SmarthandError(
+                f"analytic inverse kinematics needs a two-link finger without coupling; finger {finger.name!r} "
+                f"has {finger.n_joints} joints and {finger.n_independent} independent coordinates: use 'newton'"
+            )
+        self.finger = finger
+        self.tolerance = tolerance
+
+    def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
+        return make_result(self.finger, targets, two_link_elbow_up(self.finger, targets), self.name, self.tolerance)

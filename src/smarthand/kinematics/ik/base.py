@@ -1,0 +1,127 @@
+"""The inverse-kinematics protocol, its result object and the method registry."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smarthand._validation import SmarthandError, as_array
+from smarthand.kinematics.forward import forward_kinematics
+from smarthand.models.finger import Finger
+
+__all__ = ["IKResult", "IKSolver", "IK_METHODS", "register_ik_method", "make_ik_solver", "inverse_kinematics"]
+
+#: A solution counts as reaching its target when the fingertip lands within this distance [m].
+POSITION_TOLERANCE = 1e-9
+
+
+@dataclass(frozen=True)
+class IKResult:
+    """Solutions of inverse kinematics for a batch of fingertip targets.
+
+    Attributes
+    ----------
+    q : ndarray, shape (m, n)
+        Joint angles [rad]. For an unreachable target, the closest solution the
+        method found (flagged in `reachable`), never NaN.
+    position_error : ndarray, shape (m,)
+        Distance from ``forward_kinematics(q)`` to each target [m].
+    within_limits : ndarray of bool, shape (m,)
+        Whether each ``q`` respects the joint limits.
+    reachable : ndarray of bool, shape (m,)
+        Within limits and within `tolerance` of the target.
+    tolerance : float
+        Position tolerance used for `reachable` [m].
+    method : str
+        Name of the method that produced the result.
+    success : bool
+        Whether every target was reached.
+    message : str
+        A one-line summary.
+    """
+
+    q: NDArray[np.float64]
+    position_error: NDArray[np.float64]
+    within_limits: NDArray[np.bool_]
+    reachable: NDArray[np.bool_]
+    tolerance: float
+    method: str
+    success: bool
+    message: str
+
+
+def make_result(finger: Finger, targets: NDArray[np.float64], q: NDArray[np.float64], method: str, tolerance: float) -> IKResult:
+    """Build an `IKResult`, measuring errors and limits independently of the method."""
+    err = np.linalg.norm(forward_kinematics(finger, q) - targets, axis=-1)
+    inside = finger.within_limits(q)
+    ok = inside & (err <= tolerance)
+    n_bad = int(np.count_nonzero(~ok))
+    msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
+    return IKResult(q=q, position_error=err, within_limits=inside, reachable=ok, tolerance=tolerance,
+                    method=method, success=n_bad == 0, message=msg)
+
+
+class IKSolver(Protocol):
+    """What every inverse-kinematics method provides."""
+
+    name: str
+
+    def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
+        """Solve for `targets`, shape (m, 2) [m]; `initial`, shape (m, n), seeds iterative methods."""
+        ...
+
+
+IK_METHODS: dict[str, Callable[..., IKSolver]] = {}
+
+
+def register_ik_method(name: str) -> Callable[[Callable[..., IKSolver]], Callable[..., IKSolver]]:
+    """Class decorator adding an IK method factory ``factory(finger, **options)`` to the registry."""
+
+    def deco(factory: Callable[..., IKSolver]) -> Callable[..., IKSolver]:
+        IK_METHODS[name] = factory
+        return factory
+
+    return deco
+
+
+def make_ik_solver(method: str, finger: Finger, **options) -> IKSolver:
+    """Instantiate the registered IK method `method` for `finger`.
+
+    Raises
+    ------
+    SmarthandError
+        If `method` is not registered.
+    """
+    if method not in IK_METHODS:
+        raise SmarthandError(f"`method` must be one of {sorted(IK_METHODS)}, got {method!r}")
+    return IK_METHODS[method](finger, **options)
+
+
+def inverse_kinematics(finger: Finger, targets: ArrayLike, *, method: str = "newton",
+                       initial: ArrayLike | None = None, **options) -> IKResult:
+    """Joint angles that place the fingertip at each target (eqs. 10-11, 18-19).
+
+    Parameters
+    ----------
+    finger : Finger
+    targets : array_like, shape (m, 2) or (2,)
+        Fingertip positions [m].
+    method : str
+        A registered method: see `IK_METHODS`.
+    initial : array_like, shape (m, n), optional
+        Starting joint angles for iterative methods [rad].
+    **options
+        Passed to the method's factory.
+
+    Returns
+    -------
+    IKResult
+    """
+    p = np.asarray(targets, dtype=float)
+    p = as_array(p.reshape(1, -1) if p.ndim == 1 else p, "targets", (None, 2))
+    q0 = None if initial is None else as_array(np.asarray(initial, dtype=float).reshape(len(p), -1), "initial", (len(p), finger.n_joints))
+    return make_ik_solver(method, finger, **options).solve(p, initial=q0)

@@ -1,0 +1,99 @@
+r"""Newton-Raphson inverse kinematics in the independent coordinates (eqs. 18-19).
+
+Solves :math:`f(\theta) = p(S\theta) - p^* = 0` with damped Newton steps
+:math:`\Delta\theta = (J_\theta^T J_\theta + \mu I)^{-1} J_\theta^T (-f)`
+(damped least squares, so a singular Jacobian slows the step instead of
+dividing by a vanishing determinant). Each target is started from the given
+initial joint angles (path continuation) or, without them, from a grid over
+the joint-limited box; among converged solutions the first inside the joint
+limits is kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smarthand.kinematics.forward import coupled_jacobian, forward_kinematics
+from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.models.finger import Finger
+
+__all__ = ["NewtonIK", "newton_solve"]
+
+
+def newton_solve(finger: Finger, targets: NDArray[np.float64], theta0: NDArray[np.float64], *,
+                 max_iterations: int = 50, damping: float = 1e-14) -> NDArray[np.float64]:
+    """Damped Newton iterations from `theta0`, shape (m, k), for `targets`, shape (m, 2).
+
+    Returns the independent coordinates, shape (m, k), after convergence
+    (step below 1e-15 rad) or `max_iterations`.
+    """
+    S = finger.coupling_matrix
+    theta = np.array(theta0, dtype=float)
+    k = S.shape[1]
+    scale = finger.reach**2
+    active = np.ones(len(theta), dtype=bool)
+    for _ in range(max_iterations):
+        if not active.any():
+            break
+        th = theta[active]
+        q = th @ S.T
+        r = forward_kinematics(finger, q) - targets[active]
+        Jt = coupled_jacobian(finger, q)
+        JT = np.swapaxes(Jt, -1, -2)
+        H = JT @ Jt + damping * scale * np.eye(k)
+        step = -np.linalg.solve(H, (JT @ r[..., None]))[..., 0]
+        theta[active] = th + step
+        idx = np.flatnonzero(active)
+        active[idx[np.max(np.abs(step), axis=-1) < 1e-15]] = False
+    return theta
+
+
+@register_ik_method("newton")
+class NewtonIK:
+    """Newton-Raphson for any planar finger with two independent coordinates."""
+
+    name = "newton"
+
+    def __init__(self, finger: Finger, *, tolerance: float = POSITION_TOLERANCE, grid: int = 5,
+                 max_iterations: int = 50):
+        self.finger = finger
+        self.tolerance = tolerance
+        self.grid = grid
+        self.max_iterations = max_iterations
+
+    def _starts(self) -> NDArray[np.float64]:
+        box = self.finger.independent_limits
+        box = np.where(np.isfinite(box), box, np.sign(box) * np.pi)
+        axes = [np.linspace(lo, hi, self.grid + 2)[1:-1] for lo, hi in box]
+        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+
+    def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
+        f = self.finger
+        S = f.coupling_matrix
+        pinv = np.linalg.pinv(S)
+        m = len(targets)
+        best_q = None
+        if initial is not None:
+            best_q = newton_solve(f, targets, initial @ pinv.T, max_iterations=self.max_iterations) @ S.T
+            done = self._ok(targets, best_q)
+        else:
+            done = np.zeros(m, dtype=bool)
+        if not done.all():
+            starts = self._starts()
+            todo = np.flatnonzero(~done)
+            for th0 in starts:
+                if len(todo) == 0:
+                    break
+                q = newton_solve(f, targets[todo], np.tile(th0, (len(todo), 1)), max_iterations=self.max_iterations) @ S.T
+                if best_q is None:
+                    best_q = np.zeros((m, f.n_joints))
+                    best_q[todo] = q
+                ok = self._ok(targets[todo], q)
+                best_q[todo[ok]] = q[ok]
+                todo = todo[~ok]
+        return make_result(f, targets, best_q, self.name, self.tolerance)
+
+    def _ok(self, targets: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_]:
+        err = np.linalg.norm(forward_kinematics(self.finger, q) - targets, axis=-1)
+        return self.finger.within_limits(q) & (err <= self.tolerance)

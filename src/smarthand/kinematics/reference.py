@@ -1,0 +1,121 @@
+r"""Desired joint trajectory from a fingertip trajectory (eqs. 10-19).
+
+Positions come from inverse kinematics, rates from the Jacobian (eqs. 14-15).
+An iterative method is followed continuously along the path: it is solved on
+a fine grid, each point seeded by the previous one, and at any other time it
+nodes carry ``q``, ``dq`` and ``ddq`` from eqs. 14-15, and between nodes the
+reference is their quintic Hermite interpolant, so ``dq_d`` and ``ddq_d`` are
+the exact time derivatives of ``q_d`` and a simulator pays no inverse
+kinematics per step. With the default 2001 nodes over the paper's 20 s motion
+the interpolant is within 1e-12 rad of the exact inverse kinematics (see
+`JointReference.exact` and its test).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from scipy.interpolate import BPoly
+
+from smarthand._validation import SmarthandError
+from smarthand.kinematics.differential import joint_accelerations, joint_velocities
+from smarthand.kinematics.ik.base import IKSolver, make_ik_solver
+from smarthand.models.finger import Finger
+from smarthand.trajectory.cubic import CubicTrajectory
+
+__all__ = ["JointReference", "joint_reference", "PathOutsideWorkspaceError"]
+
+
+class PathOutsideWorkspaceError(SmarthandError):
+    """The fingertip path leaves the joint-limited workspace."""
+
+
+@dataclass(frozen=True)
+class JointReference:
+    """The desired joint motion :math:`q_d(t), \\dot q_d(t), \\ddot q_d(t)`.
+
+    Call it with times [s] (scalar or array) to get a tuple
+    ``(q_d, dq_d, ddq_d)``, each of shape ``t.shape + (n,)``, in rad, rad/s,
+    rad/s^2. Outside ``[t0, tf]`` the reference rests at its end points.
+
+    Attributes
+    ----------
+    finger : Finger
+    path : CubicTrajectory
+        The fingertip trajectory.
+    solver : IKSolver
+        The inverse-kinematics method used at the nodes.
+    t_nodes : ndarray, shape (m,)
+        Node times [s].
+    q_nodes : ndarray, shape (m, n)
+        Inverse-kinematics solutions at the nodes [rad].
+    """
+
+    finger: Finger
+    path: CubicTrajectory
+    solver: IKSolver
+    t_nodes: NDArray[np.float64]
+    q_nodes: NDArray[np.float64]
+    _poly: BPoly
+
+    def __call__(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        t = np.asarray(t, dtype=float)
+        tc = np.clip(t, self.path.t0, self.path.tf)
+        inside = ((t >= self.path.t0) & (t <= self.path.tf))[..., None]
+        q = self._poly(tc)
+        return q, self._poly(tc, 1) * inside, self._poly(tc, 2) * inside
+
+    def exact(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """The reference from inverse kinematics solved at `t` itself (no interpolation)."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        p, v, a = self.path.evaluate(t)
+        q = self.solver.solve(p, initial=self._poly(np.clip(t, self.path.t0, self.path.tf))).q
+        dq = joint_velocities(self.finger, q, v)
+        return q, dq, joint_accelerations(self.finger, q, dq, a)
+
+
+def joint_reference(finger: Finger, path: CubicTrajectory, *, method: str = "newton", grid: int = 2001,
+                    solver: IKSolver | None = None) -> JointReference:
+    """Build the desired joint trajectory of `finger` along `path`.
+
+    Parameters
+    ----------
+    finger : Finger
+    path : CubicTrajectory
+        Fingertip trajectory, eqs. 1-7.
+    method : str
+        Registered inverse-kinematics method (ignored if `solver` is given).
+    grid : int
+        Number of continuation points over ``[t0, tf]``.
+    solver : IKSolver, optional
+        An already built solver (e.g. a trained ANFIS).
+
+    Raises
+    ------
+    PathOutsideWorkspaceError
+        If some point of the path has no solution inside the joint limits.
+    """
+    solver = make_ik_solver(method, finger) if solver is None else solver
+    t = np.linspace(path.t0, path.tf, grid)
+    p, v, a = path.evaluate(t)
+    q = np.empty((grid, finger.n_joints))
+    first = solver.solve(p[:1])
+    q[0] = first.q[0]
+    ok = bool(first.reachable[0])
+    for i in range(1, grid):
+        if not ok:
+            break
+        r = solver.solve(p[i : i + 1], initial=q[i - 1 : i])
+        q[i] = r.q[0]
+        ok = bool(r.reachable[0])
+    if not ok:
+        raise PathOutsideWorkspaceError(
+            f"the fingertip path of finger {finger.name!r} leaves the joint-limited workspace at "
+            f"t = {t[i if i < grid else 0]:.4g} s, p = {np.round(p[i if i < grid else 0], 6).tolist()} m"
+        )
+    dq = joint_velocities(finger, q, v)
+    ddq = joint_accelerations(finger, q, dq, a)
+    poly = BPoly.from_derivatives(t, np.stack([q, dq, ddq], axis=1), orders=5)
+    return JointReference(finger=finger, path=path, solver=solver, t_nodes=t, q_nodes=q, _poly=poly)

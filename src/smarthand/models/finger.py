@@ -1,0 +1,164 @@
+"""The finger model: a planar serial chain of rigid links (constant data)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smarthand._validation import SmarthandError
+
+__all__ = ["Finger"]
+
+
+def _vector(values, name: str, n: int | None = None) -> tuple[float, ...]:
+    try:
+        out = tuple(float(v) for v in values)
+    except (TypeError, ValueError):
+        raise SmarthandError(f"`{name}` must be a sequence of numbers, got {values!r}") from None
+    if n is not None and len(out) != n:
+        raise SmarthandError(f"`{name}` must have {n} entries (one per link), got {len(out)}")
+    for i, v in enumerate(out):
+        if not np.isfinite(v):
+            raise SmarthandError(f"`{name}[{i}]` must be finite, got {v}")
+    return out
+
+
+@dataclass(frozen=True)
+class Finger:
+    r"""A planar finger: ``n`` revolute joints about parallel z axes.
+
+    ::
+
+              link 2         link n
+        base o-------o-------o ... o  fingertip
+          (x0, y0) q1      q2
+
+    Joint ``k`` rotates link ``k`` relative to link ``k-1``; the absolute angle
+    of link ``k`` is :math:`\phi_k = q_1 + \dots + q_k`, measured from the
+    finger plane's x axis. Gravity acts along :math:`-y` of that plane.
+
+    Parameters
+    ----------
+    name : str
+        A label, e.g. ``"thumb"``.
+    lengths : tuple of float, shape (n,)
+        Link lengths :math:`L_k` [m], each > 0.
+    masses : tuple of float, shape (n,)
+        Link masses :math:`m_k` [kg], each > 0.
+    inertias : tuple of float, shape (n,)
+        Moments of inertia about each link's centre of mass, axis z
+        :math:`I_{zz,k}` [kg m^2], each > 0.
+    com : tuple of float, shape (n,), optional
+        Distance of each centre of mass from its proximal joint along the
+        link [m], in ``[0, L_k]``. Default: mid-length.
+    joint_limits : tuple of (float, float), shape (n, 2)
+        Lower and upper bound of each joint angle [rad].
+    base : tuple of float, shape (2,), optional
+        Position of joint 1 in the hand frame [m]. Default ``(0, 0)``.
+    coupling : tuple of tuple of float, shape (n, k), optional
+        Linear coupling :math:`q = S\,\theta` from the ``k`` independent
+        coordinates :math:`\theta` to the ``n`` joint angles. Default: the
+        identity (no coupling). The paper's index finger uses
+        ``((1, 0), (0, 1), (0, 0.7))``: :math:`q_3 = 0.7\,q_2`.
+    """
+
+    name: str
+    lengths: tuple[float, ...]
+    masses: tuple[float, ...]
+    inertias: tuple[float, ...]
+    joint_limits: tuple[tuple[float, float], ...]
+    com: tuple[float, ...] | None = None
+    base: tuple[float, float] = (0.0, 0.0)
+    coupling: tuple[tuple[float, ...], ...] | None = field(default=None)
+
+    def __post_init__(self) -> None:
+        lengths = _vector(self.lengths, "lengths")
+        n = len(lengths)
+        if n < 1:
+            raise SmarthandError("`lengths` must have at least one link, got 0")
+        set_ = object.__setattr__
+        set_(self, "lengths", lengths)
+        for attr in ("masses", "inertias"):
+            set_(self, attr, _vector(getattr(self, attr), attr, n))
+        for attr, unit in (("lengths", "m"), ("masses", "kg"), ("inertias", "kg m^2")):
+            for i, v in enumerate(getattr(self, attr)):
+                if v <= 0:
+                    raise SmarthandError(f"`{attr}[{i}]` must be > 0 [{unit}], got {v}")
+        com = tuple(0.5 * L for L in lengths) if self.com is None else _vector(self.com, "com", n)
+        for i, (c, L) in enumerate(zip(com, lengths)):
+            if not 0.0 <= c <= L:
+                raise SmarthandError(f"`com[{i}]` must lie in [0, lengths[{i}]] = [0, {L}] m, got {c}")
+        set_(self, "com", com)
+        set_(self, "base", _vector(self.base, "base", 2))
+        limits = tuple(tuple(_vector(pair, f"joint_limits[{i}]", 2)) for i, pair in enumerate(self.joint_limits))
+        if len(limits) != n:
+            raise SmarthandError(f"`joint_limits` must have {n} (lower, upper) pairs, got {len(limits)}")
+        for i, (lo, hi) in enumerate(limits):
+            if not lo < hi:
+                raise SmarthandError(f"`joint_limits[{i}]` must have lower < upper, got ({lo}, {hi}) rad")
+        set_(self, "joint_limits", limits)
+        if self.coupling is None:
+            S = np.eye(n)
+        else:
+            try:
+                S = np.array(self.coupling, dtype=float)
+            except (TypeError, ValueError):
+                raise SmarthandError(f"`coupling` must be an (n, k) matrix of numbers, got {self.coupling!r}") from None
+            if S.ndim != 2 or S.shape[0] != n or not 1 <= S.shape[1] <= n:
+                raise SmarthandError(f"`coupling` must have shape ({n}, k) with 1 <= k <= {n}, got {S.shape}")
+            if not np.all(np.isfinite(S)) or np.linalg.matrix_rank(S) < S.shape[1]:
+                raise SmarthandError("`coupling` must be finite with full column rank")
+        set_(self, "coupling", tuple(tuple(float(v) for v in row) for row in S))
+
+    @property
+    def n_joints(self) -> int:
+        """Number of joints ``n``."""
+        return len(self.lengths)
+
+    @property
+    def n_independent(self) -> int:
+        """Number of independent coordinates ``k`` of the coupling."""
+        return len(self.coupling[0])
+
+    @property
+    def coupling_matrix(self) -> NDArray[np.float64]:
+        """The coupling :math:`S`, shape (n, k), with :math:`q = S\\theta`."""
+        return np.array(self.coupling)
+
+    @property
+    def limits_array(self) -> NDArray[np.float64]:
+        """Joint limits as an array, shape (n, 2) [rad]."""
+        return np.array(self.joint_limits)
+
+    @property
+    def independent_limits(self) -> NDArray[np.float64]:
+        r"""Box of the independent coordinates :math:`\theta`, shape (k, 2) [rad].
+
+        For each independent coordinate, the bounds implied by the joint
+        limits of the joints driven by it alone (one nonzero entry per row of
+        :math:`S`, as in every coupling the presets use). Joints outside these
+        bounds are still checked by `within_limits`.
+        """
+        S = self.coupling_matrix
+        lim = self.limits_array
+        box = np.tile([-np.inf, np.inf], (S.shape[1], 1))
+        for i, row in enumerate(S):
+            nz = np.flatnonzero(row)
+            if len(nz) == 1:
+                j, s = nz[0], row[nz[0]]
+                lo, hi = sorted((lim[i, 0] / s, lim[i, 1] / s))
+                box[j] = (max(box[j, 0], lo), min(box[j, 1], hi))
+        return box
+
+    @property
+    def reach(self) -> float:
+        """Sum of link lengths [m]: no fingertip position is farther from the base."""
+        return float(sum(self.lengths))
+
+    def within_limits(self, q, *, tol: float = 1e-9) -> NDArray[np.bool_]:
+        """Whether joint angles `q`, shape (..., n) [rad], are inside the limits (± `tol`)."""
+        q = np.asarray(q, dtype=float)
+        lim = self.limits_array
+        return np.all((q >= lim[:, 0] - tol) & (q <= lim[:, 1] + tol), axis=-1)

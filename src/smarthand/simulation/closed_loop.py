@@ -1,0 +1,172 @@
+"""Closed-loop simulation of the nonlinear finger dynamics under a controller.
+
+The state is ``y = [q, dq, z]`` (joint angles, rates, controller internal
+state). The plant is ``M(q) ddq + C(q, dq) + G(q) = tau`` with the
+controller's torque; integration is adaptive (`scipy.integrate.solve_ivp`,
+DOP853 by default) and the result is sampled on a uniform output grid from
+the integrator's dense output.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.integrate import solve_ivp
+
+from smarthand._validation import SmarthandError, as_array
+from smarthand.control.controllers import Controller, make_controller
+from smarthand.dynamics.numeric import forward_dynamics
+from smarthand.kinematics.reference import JointReference, joint_reference
+from smarthand.models.finger import Finger
+from smarthand.models.scenario import Scenario
+from smarthand.trajectory.cubic import cubic_trajectory
+
+__all__ = ["SimulationResult", "simulate", "simulate_scenario", "scenario_reference"]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """One closed-loop run, sampled on a uniform grid.
+
+    Attributes
+    ----------
+    finger : str
+        Finger name.
+    controller : str
+        Controller name.
+    t : ndarray, shape (m,)
+        Sample times [s].
+    q_des, dq_des : ndarray, shape (m, n)
+        Desired joint angles [rad] and rates [rad/s].
+    q, dq : ndarray, shape (m, n)
+        Actual joint angles [rad] and rates [rad/s].
+    tau : ndarray, shape (m, n)
+        Applied torques [N m].
+    success : bool
+        Whether the integrator reached the end time.
+    message : str
+        The integrator's message.
+    nfev : int
+        Number of right-hand-side evaluations.
+    """
+
+    finger: str
+    controller: str
+    t: NDArray[np.float64]
+    q_des: NDArray[np.float64]
+    dq_des: NDArray[np.float64]
+    q: NDArray[np.float64]
+    dq: NDArray[np.float64]
+    tau: NDArray[np.float64]
+    success: bool
+    message: str
+    nfev: int
+    info: dict = field(default_factory=dict)
+
+    @property
+    def e(self) -> NDArray[np.float64]:
+        """Tracking error ``q_des - q`` [rad], shape (m, n) (eq. 28)."""
+        return self.q_des - self.q
+
+    @property
+    def de(self) -> NDArray[np.float64]:
+        """Error rate ``dq_des - dq`` [rad/s], shape (m, n)."""
+        return self.dq_des - self.dq
+
+
+def simulate(finger: Finger, controller: Controller, reference: JointReference, *, t0: float, tf: float,
+             q0, dq0, g: float, dt_out: float = 0.01, rtol: float = 1e-10, atol: float = 1e-12,
+             method: str = "DOP853", finger_name: str | None = None) -> SimulationResult:
+    """Simulate the closed loop from ``(q0, dq0)`` over ``[t0, tf]``.
+
+    Parameters
+    ----------
+    finger : Finger
+        The plant.
+    controller : Controller
+    reference : JointReference
+        Desired joint motion.
+    t0, tf : float
+        Time span [s].
+    q0, dq0 : array_like, shape (n,)
+        Initial joint angles [rad] and rates [rad/s].
+    g : float
+        Gravity acting on the plant [m/s^2].
+    dt_out : float
+        Output sampling [s]; ``tf - t0`` need not be a multiple (the last sample is ``tf``).
+    rtol, atol : float
+        Integrator tolerances.
+    method : str
+        A `solve_ivp` method.
+
+    Returns
+    -------
+    SimulationResult
+    """
+    n = finger.n_joints
+    q0 = as_array(q0, "q0", (n,))
+    dq0 = as_array(dq0, "dq0", (n,))
+    if not tf > t0:
+        raise SmarthandError(f"`tf` must be greater than `t0` = {t0}, got {tf}")
+    if not dt_out > 0:
+        raise SmarthandError(f"`dt_out` must be > 0 [s], got {dt_out}")
+    nz = controller.n_internal
+
+    def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        q, dq, z = y[:n], y[n : 2 * n], y[2 * n :]
+        ref = tuple(r for r in reference(t))
+        tau = controller.torque(t, q, dq, ref, z)
+        ddq = forward_dynamics(finger, q, dq, tau, g=g)
+        return np.concatenate([dq, ddq, controller.internal_rate(t, q, dq, ref, z)])
+
+    steps = int(np.floor((tf - t0) / dt_out + 1e-9))
+    t_out = t0 + dt_out * np.arange(steps + 1)
+    if t_out[-1] < tf - 1e-12 * max(1.0, abs(tf)):
+        t_out = np.append(t_out, tf)
+    t_out[-1] = min(t_out[-1], tf)
+    y0 = np.concatenate([q0, dq0, np.zeros(nz)])
+    sol = solve_ivp(rhs, (t0, tf), y0, method=method, rtol=rtol, atol=atol, t_eval=t_out, dense_output=False)
+    if not sol.success:
+        # keep what was integrated; the result reports the failure
+        t_out = sol.t
+    Y = sol.y.T
+    q, dq, z = Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n :]
+    q_des, dq_des, ddq_des = reference(t_out)
+    tau = np.array([controller.torque(t, q[i], dq[i], (q_des[i], dq_des[i], ddq_des[i]), z[i]) for i, t in enumerate(t_out)])
+    return SimulationResult(finger=finger_name or finger.name, controller=controller.name, t=t_out, q_des=q_des,
+                            dq_des=dq_des, q=q, dq=dq, tau=tau.reshape(len(t_out), n), success=bool(sol.success),
+                            message=str(sol.message), nfev=int(sol.nfev))
+
+
+def scenario_reference(scenario: Scenario, finger_name: str, *, ik: str | None = None) -> JointReference:
+    """The desired joint motion of one finger of `scenario` (cubic path + inverse kinematics)."""
+    setup = scenario.fingers[finger_name]
+    p = setup.path
+    path = cubic_trajectory(scenario.t0, p.start, p.start_velocity, scenario.tf, p.end, p.end_velocity)
+    return joint_reference(setup.finger, path, method=ik or setup.ik)
+
+
+def simulate_scenario(scenario: Scenario, finger_name: str, controller_name: str, *,
+                      reference: JointReference | None = None, dt_out: float | None = None) -> SimulationResult:
+    """Run one finger of `scenario` under a registered controller.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    finger_name : str
+        A key of ``scenario.fingers``.
+    controller_name : str
+        A key of `smarthand.control.CONTROLLERS`.
+    reference : JointReference, optional
+        Reuse an already built reference.
+    dt_out : float, optional
+        Output sampling [s]; default ``scenario.dt_out``.
+    """
+    controller = make_controller(controller_name, scenario, finger_name)
+    setup = scenario.fingers[finger_name]
+    ref = reference if reference is not None else scenario_reference(scenario, finger_name)
+    return simulate(setup.finger, controller, ref, t0=scenario.t0, tf=scenario.tf, q0=setup.initial_q,
+                    dq0=setup.initial_dq, g=scenario.gravity, dt_out=dt_out or scenario.dt_out,
+                    rtol=scenario.rtol, atol=scenario.atol, finger_name=finger_name)

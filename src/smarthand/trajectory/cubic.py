@@ -1,0 +1,82 @@
+"""Cubic-polynomial fingertip trajectories (eqs. 1-7)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smarthand._validation import SmarthandError, as_array
+
+__all__ = ["CubicTrajectory", "cubic_coefficients", "cubic_trajectory"]
+
+
+def cubic_coefficients(t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike) -> NDArray[np.float64]:
+    r"""Coefficients :math:`A = T^{-1} P` of the cubic through the boundary conditions (eqs. 4-7).
+
+    Parameters
+    ----------
+    t0, tf : float
+        Initial and terminal time [s], ``tf > t0``.
+    p0, v0, pf, vf : array_like, shape (d,)
+        Position [m] and velocity [m/s] at ``t0`` and ``tf``, one entry per
+        Cartesian coordinate.
+
+    Returns
+    -------
+    A : ndarray, shape (4, d)
+        ``A[k]`` multiplies :math:`t^k` (eq. 1).
+    """
+    t0, tf = float(t0), float(tf)
+    if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
+        raise SmarthandError(f"`tf` must be a finite time greater than `t0` = {t0}, got {tf}")
+    p0 = np.atleast_1d(as_array(p0, "p0"))
+    d = p0.shape[0]
+    P = np.vstack([p0] + [np.atleast_1d(as_array(v, name, (d,))) for v, name in ((v0, "v0"), (pf, "pf"), (vf, "vf"))])
+    T = np.array(
+        [
+            [1.0, t0, t0**2, t0**3],
+            [0.0, 1.0, 2 * t0, 3 * t0**2],
+            [1.0, tf, tf**2, tf**3],
+            [0.0, 1.0, 2 * tf, 3 * tf**2],
+        ]
+    )
+    return np.linalg.solve(T, P)
+
+
+@dataclass(frozen=True)
+class CubicTrajectory:
+    """A cubic in time for each coordinate: position, velocity and acceleration (eqs. 1-3).
+
+    Attributes
+    ----------
+    coefficients : ndarray, shape (4, d)
+        From `cubic_coefficients`.
+    t0, tf : float
+        Time span [s]; outside it the trajectory holds its end points at rest.
+    """
+
+    coefficients: NDArray[np.float64]
+    t0: float
+    tf: float
+
+    def evaluate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """Position [m], velocity [m/s] and acceleration [m/s^2] at times `t` [s].
+
+        Returns arrays of shape ``t.shape + (d,)``. Times are clipped to
+        ``[t0, tf]`` and velocity and acceleration are zero outside it.
+        """
+        t = np.asarray(t, dtype=float)
+        tc = np.clip(t, self.t0, self.tf)[..., None]
+        inside = ((t >= self.t0) & (t <= self.tf))[..., None]
+        A0, A1, A2, A3 = self.coefficients
+        p = A0 + tc * (A1 + tc * (A2 + tc * A3))
+        v = (A1 + tc * (2 * A2 + 3 * A3 * tc)) * inside
+        a = (2 * A2 + 6 * A3 * tc) * inside
+        return p, v, a
+
+
+def cubic_trajectory(t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike) -> CubicTrajectory:
+    """The cubic trajectory through ``(t0, p0, v0)`` and ``(tf, pf, vf)`` (eqs. 1-7)."""
+    return CubicTrajectory(cubic_coefficients(t0, p0, v0, tf, pf, vf), float(t0), float(tf))

@@ -1,0 +1,304 @@
+"""Tests of scenarios: the paper's Table 1 and section 4 values, merging, file reading and every validation message."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+
+from smarthand import ScenarioError, SmarthandError, default_scenario, load_scenario
+from smarthand.models import default_scenario_text, scenario_from_dict
+
+DEG = math.pi / 180.0
+#: Table 1 values are decimal literals read from TOML: equal to the float literal exactly.
+EXACT = dict(rtol=0, atol=0)
+#: Degrees to radians: one rounding of the conversion [rad].
+RAD_ATOL = 1e-15
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return default_scenario()
+
+
+# --- closed forms: Table 1 and section 4 ---------------------------------------------------------
+
+
+def test_table1_time_span(paper):
+    assert (paper.t0, paper.tf) == (0.0, 20.0)
+
+
+def test_table1_thumb(paper):
+    s = paper.fingers["thumb"]
+    f = s.finger
+    np.testing.assert_allclose(f.lengths, [0.040, 0.040], **EXACT)
+    np.testing.assert_allclose(f.masses, [0.043, 0.031], **EXACT)
+    np.testing.assert_allclose(f.inertias, [6.002e-6, 4.327e-6], **EXACT)
+    np.testing.assert_allclose(f.limits_array, [[0, 90 * DEG], [-80 * DEG, 0]], rtol=0, atol=RAD_ATOL)
+    assert s.path.start == (0.035, 0.060) and s.path.end == (0.0495, 0.060)
+    assert s.path.start_velocity == (0.0, 0.0) and s.path.end_velocity == (0.0, 0.0)
+    assert s.initial_q == (0.0, 0.0) and s.initial_dq == (0.0, 0.0)
+    assert s.ik == "analytic"
+
+
+def test_table1_index(paper):
+    s = paper.fingers["index"]
+    f = s.finger
+    np.testing.assert_allclose(f.lengths, [0.040, 0.040, 0.030], **EXACT)
+    np.testing.assert_allclose(f.masses, [0.045, 0.025, 0.017], **EXACT)
+    np.testing.assert_allclose(f.inertias, [9.375e-6, 3.333e-6, 1.125e-6], **EXACT)
+    lim = [[0, 90 * DEG], [0, 110 * DEG], [0, 80 * DEG]]
+    np.testing.assert_allclose(f.limits_array, lim, rtol=0, atol=RAD_ATOL)
+    np.testing.assert_array_equal(f.coupling_matrix, [[1, 0], [0, 1], [0, 0.7]])  # q3 = 0.7 q2
+    assert s.path.start == (0.065, 0.080) and s.path.end == (0.010, 0.060)
+    assert s.path.start_velocity == (0.0, 0.0) and s.path.end_velocity == (0.0, 0.0)
+    assert s.initial_q == (0.0, 0.0, 0.0)
+    assert s.ik == "newton"
+
+
+def test_section4_controller_settings(paper):
+    assert (paper.pid.kp, paper.pid.ki, paper.pid.kd) == (100.0, 100.0, 100.0)
+    assert paper.object_side == 0.010
+    for name, n in (("thumb", 2), ("index", 3)):
+        w = paper.lqr[name]
+        # R = I/30 written as a 20-digit decimal: equal to 1/30 within one rounding (1e-17 absolute)
+        np.testing.assert_allclose(w.R, np.eye(n) / 30, rtol=0, atol=1e-17)
+        np.testing.assert_array_equal(w.F, np.eye(2 * n))
+    assert paper.allow_indefinite_q is True
+
+
+Q11 = np.array([[10, 2], [2, 10]])
+Q22 = 30 * np.eye(2)
+Q33 = np.array([[20, 1], [1, 20]])
+Q12 = Q13 = np.array([[-4, 4], [3, -6]])
+Q23 = np.array([[-4, 3], [4, -6]])
+
+
+def test_lqr_q_is_the_symmetric_completion_of_the_paper_blocks(paper):
+    thumb = np.block([[Q11, Q12], [Q12.T, Q22]])
+    index = np.block([[Q11, Q12, Q13], [Q12.T, Q22, Q23], [Q13.T, Q23.T, Q33]])
+    np.testing.assert_array_equal(paper.lqr["thumb"].Q, thumb)
+    np.testing.assert_array_equal(paper.lqr["index"].Q, index)
+
+
+def test_lqr_q_definiteness(paper):
+    # the index finger's Q is indefinite: smallest eigenvalue -1.2261 (stated to 4 digits, 1e-3 absolute)
+    lam_index = np.linalg.eigvalsh(paper.lqr["index"].Q)
+    assert lam_index[0] == pytest.approx(-1.226, abs=1e-3)
+    assert np.count_nonzero(lam_index < 0) == 1
+    # the thumb's is positive definite (smallest eigenvalue about 5.0)
+    assert np.linalg.eigvalsh(paper.lqr["thumb"].Q)[0] > 1.0
+
+
+def test_default_gravity_and_integrator_settings(paper):
+    assert paper.gravity == 9.81 and paper.rtol > 0 and paper.atol > 0
+    assert 0 < paper.dt_out <= paper.tf - paper.t0
+
+
+# --- merging and reading -------------------------------------------------------------------------
+
+
+def test_partial_override_keeps_every_other_default(paper):
+    data = {"simulation": {"tf": 5.0}, "fingers": {"thumb": {"masses": [0.05, 0.04]}}}
+    before = copy.deepcopy(data)
+    sc = scenario_from_dict(data)
+    assert sc.tf == 5.0 and sc.t0 == paper.t0
+    assert sc.fingers["thumb"].finger.masses == (0.05, 0.04)
+    assert sc.fingers["thumb"].finger.lengths == paper.fingers["thumb"].finger.lengths
+    assert sc.fingers["index"] == paper.fingers["index"]
+    assert sc.raw["simulation"]["tf"] == 5.0 and sc.raw["simulation"]["gravity"] == 9.81
+    assert data == before  # the input is not modified
+    assert default_scenario().tf == 20.0  # nor is the cached default
+
+
+def test_initial_joint_rates_can_be_set():
+    # scenario_from_dict reads `initial_dq` (FingerSetup.initial_dq, default zero), so a file must be able to set it
+    sc = scenario_from_dict({"fingers": {"thumb": {"initial_dq": [0.1, -0.2]}}})
+    assert sc.fingers["thumb"].initial_dq == (0.1, -0.2)
+    with pytest.raises(ScenarioError, match=r"fingers\.index\.initial_dq: must have 3 entries, got 2"):
+        scenario_from_dict({"fingers": {"index": {"initial_dq": [0.0, 0.0]}}})
+
+
+def test_indefinite_q_accepted_when_allowed():
+    bad_q = np.diag([1.0, 1.0, -1.0, 1.0]).tolist()
+    sc = scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": True, "thumb": {"Q": bad_q}}}})
+    assert np.linalg.eigvalsh(sc.lqr["thumb"].Q)[0] == -1.0
+
+
+def test_zero_terminal_weight_and_semidefinite_q_accepted():
+    # the paper: "F(tf) can be the zero matrix"; a semidefinite Q is admissible (eq. 35)
+    zero = np.zeros((4, 4)).tolist()
+    sc = scenario_from_dict(
+        {"controllers": {"lqr": {"allow_indefinite_q": False, "thumb": {"F": zero, "Q": zero}, "index": {"Q": np.eye(6).tolist()}}}}
+    )
+    np.testing.assert_array_equal(sc.lqr["thumb"].F, 0.0)
+
+
+def test_load_default_text_round_trips(tmp_path, paper):
+    path = tmp_path / "paper.toml"
+    path.write_text(default_scenario_text(), encoding="utf-8")
+    sc = load_scenario(path)
+    assert sc.fingers == paper.fingers
+    assert sc.raw == paper.raw
+    for name in ("thumb", "index"):
+        np.testing.assert_array_equal(sc.lqr[name].Q, paper.lqr[name].Q)
+
+
+def test_load_partial_file(tmp_path):
+    path = tmp_path / "mine.toml"
+    path.write_text("[simulation]\ntf = 2.0\ngravity = 0.0\n", encoding="utf-8")
+    sc = load_scenario(str(path))
+    assert (sc.tf, sc.gravity) == (2.0, 0.0)
+
+
+# --- bad input: every validation message ---------------------------------------------------------
+
+NAN, INF = math.nan, math.inf
+
+
+def _lqr(name, **w):
+    return {"controllers": {"lqr": {name: w}}}
+
+
+BAD = [
+    ({"simulaton": {}}, r"simulaton: unknown key; did you mean 'simulation'\?"),
+    ({"simulation": {"tff": 1.0}}, r"simulation\.tff: unknown key; did you mean 'tf'\?"),
+    ({"fingers": {"thumb": {"masess": [1, 1]}}}, r"fingers\.thumb\.masess: unknown key; did you mean 'masses'\?"),
+    ({"zzzz": 1}, r"zzzz: unknown key; expected one of \['controllers', 'figures', 'fingers', 'schema_version'"),
+    ({"simulation": 3}, r"simulation: must be a table, got 3"),
+    ({"fingers": {"middle": {}}}, r"fingers\.middle: unknown finger; expected one of \['index', 'thumb'\]"),
+    ({"schema_version": 2}, r"schema_version: must be 1, got 2"),
+    ({"simulation": {"tf": 0.0}}, r"simulation\.tf: must be greater than simulation\.t0 = 0\.0, got 0\.0"),
+    ({"simulation": {"t0": 30.0}}, r"simulation\.tf: must be greater than simulation\.t0 = 30\.0, got 20\.0"),
+    ({"simulation": {"gravity": NAN}}, r"simulation\.gravity: must be finite, got nan"),
+    ({"simulation": {"rtol": INF}}, r"simulation\.rtol: must be finite, got inf"),
+    ({"simulation": {"tf": -INF}}, r"simulation\.tf: must be finite, got -inf"),
+    ({"simulation": {"dt_out": 0}}, r"simulation\.dt_out: must be > 0, got 0"),
+    ({"simulation": {"dt_out": 30.0}}, r"simulation\.dt_out: must be at most tf - t0 = 20\.0, got 30\.0"),
+    ({"simulation": {"gravity": -1}}, r"simulation\.gravity: must be >= 0, got -1"),
+    ({"simulation": {"atol": 0.0}}, r"simulation\.atol: must be > 0, got 0\.0"),
+    ({"simulation": {"t0": "a"}}, r"simulation\.t0: must be a number, got 'a'"),
+    ({"simulation": {"t0": True}}, r"simulation\.t0: must be a number, got True"),
+    ({"fingers": {"thumb": {"masses": [-0.1, 0.03]}}}, r"fingers\.thumb\.masses\[0\]: must be > 0, got -0\.1"),
+    ({"fingers": {"thumb": {"lengths": [0.04, 0.0]}}}, r"fingers\.thumb\.lengths\[1\]: must be > 0, got 0\.0"),
+    ({"fingers": {"thumb": {"inertias": [-1e-6, 1e-6]}}}, r"fingers\.thumb\.inertias\[0\]: must be > 0"),
+    ({"fingers": {"thumb": {"lengths": [0.04, INF]}}}, r"fingers\.thumb\.lengths\[1\]: must be finite, got inf"),
+    ({"fingers": {"thumb": {"masses": [0.1]}}}, r"fingers\.thumb\.masses: must have 2 entries, got 1"),
+    ({"fingers": {"thumb": {"masses": 0.1}}}, r"fingers\.thumb\.masses: must be a list of numbers, got 0\.1"),
+    ({"fingers": {"thumb": {"com": [0.05, 0.02]}}}, r"fingers\.thumb\.com\[0\]: must lie on the link, in \[0, 0\.04\] m, got 0\.05"),
+    ({"fingers": {"thumb": {"com": [-0.01, 0.02]}}}, r"fingers\.thumb\.com\[0\]: must be >= 0, got -0\.01"),
+    (
+        {"fingers": {"thumb": {"joint_limits_deg": [[90, 0], [-80, 0]]}}},
+        r"fingers\.thumb\.joint_limits_deg\[0\]: must have lower < upper, got \[90\.0, 0\.0\]",
+    ),
+    (
+        {"fingers": {"thumb": {"joint_limits_deg": [[0, 90]]}}},
+        r"fingers\.thumb\.joint_limits_deg: must be a list of 2 \[lower, upper\] pairs",
+    ),
+    ({"fingers": {"thumb": {"joint_limits_deg": [[0, 90], [-80]]}}}, r"fingers\.thumb\.joint_limits_deg\[1\]: must have 2 entries"),
+    ({"fingers": {"thumb": {"base": [0.0]}}}, r"fingers\.thumb\.base: must have 2 entries, got 1"),
+    (
+        {"fingers": {"index": {"coupling": [[1, 0], [0, 1]]}}},
+        r"fingers\.index\.coupling: must be a 3x2 matrix \(list of 3 rows of 2 numbers\), got 2 rows",
+    ),
+    (
+        {"fingers": {"index": {"coupling": [[1, 0], [1, 0], [1, 0]]}}},
+        r"fingers\.index: `coupling` must be finite with full column rank",
+    ),
+    ({"fingers": {"thumb": {"ik": "ga"}}}, r"fingers\.thumb\.ik: must be one of \['analytic', 'newton'\], got 'ga'"),
+    ({"fingers": {"thumb": {"initial_q": [0, NAN]}}}, r"fingers\.thumb\.initial_q\[1\]: must be finite, got nan"),
+    (
+        {"fingers": {"thumb": {"trajectory": {"start": [1, 2, 3]}}}},
+        r"fingers\.thumb\.trajectory\.start: must have 2 entries, got 3",
+    ),
+    ({"controllers": {"pid": {"kp": -1}}}, r"controllers\.pid\.kp: must be >= 0, got -1"),
+    (
+        {"controllers": {"lqr": {"allow_indefinite_q": "yes"}}},
+        r"controllers\.lqr\.allow_indefinite_q: must be true or false, got 'yes'",
+    ),
+    (
+        {"controllers": {"lqr": {"allow_indefinite_q": False}}},
+        r"controllers\.lqr\.index\.Q: must be positive semidefinite; its smallest eigenvalue is -1\.226 "
+        r"\(set controllers\.lqr\.allow_indefinite_q = true",
+    ),
+    (
+        _lqr("thumb", Q=[[1.0, 1, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+        r"controllers\.lqr\.thumb\.Q: must be symmetric; max \|M - M'\| is 1",
+    ),
+    (_lqr("thumb", Q=np.eye(3).tolist()), r"controllers\.lqr\.thumb\.Q: must be a 4x4 matrix"),
+    (_lqr("thumb", Q=[[1.0, NAN, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), r"thumb\.Q\[0\]\[1\]: must be finite"),
+    (_lqr("thumb", R=[[0.0, 0], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is 0"),
+    (_lqr("thumb", R=[[-1.0, 0], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is -1"),
+    (_lqr("thumb", R=[[1.0, 0.5], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be symmetric"),
+    (_lqr("thumb", R=[[1.0, 0]]), r"controllers\.lqr\.thumb\.R: must be a 2x2 matrix \(list of 2 rows of 2 numbers\), got 1 rows"),
+    (_lqr("thumb", F=np.diag([1.0, -1, 1, 1]).tolist()), r"controllers\.lqr\.thumb\.F: must be positive semidefinite"),
+    ({"controllers": {"lqr": {"thumb": "x"}}}, r"controllers\.lqr\.thumb: must be a table, got 'x'"),
+    ({"figures": {"object_side": 0}}, r"figures\.object_side: must be > 0, got 0"),
+    ({"figures": {"object_center": [0.0]}}, r"figures\.object_center: must have 2 entries, got 1"),
+]
+
+
+@pytest.mark.parametrize(("data", "match"), BAD, ids=[m[:48] for _, m in BAD])
+def test_bad_scenario_values_raise_with_key_path(data, match):
+    with pytest.raises(ScenarioError, match=match) as info:
+        scenario_from_dict(data)
+    assert isinstance(info.value, SmarthandError)
+    assert info.value.errors and str(info.value) == "; ".join(info.value.errors)
+
+
+def test_not_a_table():
+    with pytest.raises(ScenarioError, match=r"scenario must be a table, got \[1\]"):
+        scenario_from_dict([1])
+
+
+def test_every_problem_is_reported_at_once():
+    data = {
+        "simulation": {"tff": 1.0, "gravity": -1.0},
+        "fingers": {"thumb": {"masses": [-1.0, 1.0]}},
+        "controllers": {"pid": {"kd": "x"}},
+    }
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(data)
+    keys = sorted(e.split(":")[0] for e in info.value.errors)
+    assert keys == ["controllers.pid.kd", "fingers.thumb.masses[0]", "simulation.gravity", "simulation.tff"]
+
+
+def test_indefinite_q_refused_for_a_user_q_when_not_allowed():
+    bad_q = np.diag([1.0, 1.0, -2.0, 1.0]).tolist()
+    with pytest.raises(ScenarioError, match=r"thumb\.Q: must be positive semidefinite; its smallest eigenvalue is -2"):
+        scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": False, "thumb": {"Q": bad_q}}}})
+
+
+def test_indefinite_terminal_weight_message_does_not_suggest_a_switch_that_ignores_it():
+    # allow_indefinite_q only relaxes Q; an indefinite F is refused even with it, so its message
+    # must not tell the user to set it
+    bad_f = np.diag([1.0, -1.0, 1.0, 1.0]).tolist()
+    with pytest.raises(ScenarioError, match=r"controllers\.lqr\.thumb\.F: must be positive semidefinite") as info:
+        scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": True, "thumb": {"F": bad_f}}}})
+    (msg,) = info.value.errors
+    assert "allow_indefinite_q" not in msg
+
+
+def test_unreadable_file(tmp_path):
+    missing = tmp_path / "missing.toml"
+    with pytest.raises(ScenarioError, match=r"cannot read scenario file '.*missing\.toml': No such file or directory"):
+        load_scenario(missing)
+    with pytest.raises(ScenarioError, match=r"cannot read scenario file"):
+        load_scenario(tmp_path)  # a directory
+
+
+def test_invalid_toml(tmp_path):
+    path = tmp_path / "bad.toml"
+    path.write_text("schema_version = 1\n[simulation\n", encoding="utf-8")
+    with pytest.raises(ScenarioError, match=r"scenario file '.*bad\.toml' is not valid TOML: Expected"):
+        load_scenario(path)
+
+
+def test_file_not_utf8_is_a_scenario_error(tmp_path):
+    # "Raises ScenarioError if the file cannot be read": a Latin-1 file cannot be read as UTF-8
+    path = tmp_path / "latin1.toml"
+    path.write_bytes("# r\xe9glages\nschema_version = 1\n".encode("latin-1"))
+    with pytest.raises(ScenarioError, match=r"latin1\.toml"):
+        load_scenario(path)
