@@ -23,6 +23,7 @@ from smarthand.analysis.study import StudyResult, run_study, weight_checks
 from smarthand.cli.output import atomic_directory, atomic_file, csv_text, json_text
 from smarthand.control.controllers import CONTROLLERS
 from smarthand.models.scenario import Scenario, ScenarioError, default_scenario, default_scenario_text, load_scenario
+from smarthand.simulation.closed_loop import check_reachability
 
 __all__ = ["main"]
 
@@ -36,7 +37,9 @@ _METRIC_HEADERS = {"overshoot_pct": "overshoot [%]", "settling_time_s": "settlin
 
 
 def _scenario(path: str | None) -> Scenario:
-    return default_scenario() if path is None else load_scenario(path)
+    scenario = default_scenario() if path is None else load_scenario(path)
+    check_reachability(scenario)
+    return scenario
 
 
 def _provenance(scenario: Scenario) -> dict:

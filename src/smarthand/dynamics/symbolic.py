@@ -130,10 +130,15 @@ def format_equations(n: int, *, fmt: str = "text", finger_name: str | None = Non
     d = derive_dynamics(n)
     title = f"{finger_name or f'{n}-link finger'}: M(q) q'' + C(q, q') + G(q) = tau"
     if fmt == "latex":
+        names = {dq: rf"\dot{{q}}_{{{k + 1}}}" for k, dq in enumerate(d.dq)}
+
+        def tex(expr: sp.Expr) -> str:
+            return sp.latex(expr, symbol_names=names)
+
         lines = [f"% {title}", r"\begin{align}"]
-        rows = [f"M_{{{i + 1}{j + 1}}} &= {sp.latex(d.M[i, j])}" for i in range(n) for j in range(i, n)]
-        rows += [f"C_{{{i + 1}}} &= {sp.latex(d.C[i])}" for i in range(n)]
-        rows += [f"G_{{{i + 1}}} &= {sp.latex(d.G[i])}" for i in range(n)]
+        rows = [f"M_{{{i + 1}{j + 1}}} &= {tex(d.M[i, j])}" for i in range(n) for j in range(i, n)]
+        rows += [f"C_{{{i + 1}}} &= {tex(d.C[i])}" for i in range(n)]
+        rows += [f"G_{{{i + 1}}} &= {tex(d.G[i])}" for i in range(n)]
         lines.append(" \\\\\n".join(rows))
         lines.append(r"\end{align}")
         lines.append(r"% M is symmetric: M_{ji} = M_{ij}.")

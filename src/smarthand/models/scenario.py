@@ -313,7 +313,7 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if math.isfinite(t0) and math.isfinite(tf) and tf <= t0:
         ck.fail("simulation.tf", f"must be greater than simulation.t0 = {t0}, got {tf}")
     dt_out = ck.number(sim["dt_out"], "simulation.dt_out", positive=True)
-    if math.isfinite(t0) and math.isfinite(tf) and dt_out > 0 and dt_out > tf - t0:
+    if math.isfinite(t0) and math.isfinite(tf) and tf > t0 and dt_out > tf - t0:
         ck.fail("simulation.dt_out", f"must be at most tf - t0 = {tf - t0}, got {dt_out}")
     gravity = ck.number(sim["gravity"], "simulation.gravity", nonnegative=True)
     rtol = ck.number(sim["rtol"], "simulation.rtol", positive=True)

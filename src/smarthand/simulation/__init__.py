@@ -1,5 +1,11 @@
 """Closed-loop simulation of the nonlinear finger dynamics."""
 
-from smarthand.simulation.closed_loop import SimulationResult, scenario_reference, simulate, simulate_scenario
+from smarthand.simulation.closed_loop import (
+    SimulationResult,
+    check_reachability,
+    scenario_reference,
+    simulate,
+    simulate_scenario,
+)
 
-__all__ = ["SimulationResult", "scenario_reference", "simulate", "simulate_scenario"]
+__all__ = ["SimulationResult", "check_reachability", "scenario_reference", "simulate", "simulate_scenario"]

@@ -18,12 +18,13 @@ from scipy.integrate import solve_ivp
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.controllers import Controller, make_controller
 from smarthand.dynamics.numeric import forward_dynamics
-from smarthand.kinematics.reference import JointReference, joint_reference
+from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
+from smarthand.kinematics.workspace import unreachable_targets
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import Scenario
+from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.trajectory.cubic import cubic_trajectory
 
-__all__ = ["SimulationResult", "simulate", "simulate_scenario", "scenario_reference"]
+__all__ = ["SimulationResult", "simulate", "simulate_scenario", "scenario_reference", "check_reachability"]
 
 
 @dataclass(frozen=True)
@@ -140,12 +141,43 @@ def simulate(finger: Finger, controller: Controller, reference: JointReference, 
                             message=str(sol.message), nfev=int(sol.nfev))
 
 
+def check_reachability(scenario: Scenario) -> None:
+    """Check that every finger's start and end targets lie in its joint-limited workspace.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key of every target no configuration inside the joint limits reaches.
+    """
+    errors = []
+    for name, setup in scenario.fingers.items():
+        for key in ("start", "end"):
+            p = np.asarray(getattr(setup.path, key), dtype=float)
+            if unreachable_targets(setup.finger, p[None])[0]:
+                dist = float(np.linalg.norm(p - np.asarray(setup.finger.base)))
+                errors.append(
+                    f"fingers.{name}.trajectory.{key}: target {p.tolist()} m is outside the joint-limited workspace "
+                    f"of finger {name!r} (distance {dist:.4g} m from its base, reach {setup.finger.reach:.4g} m)"
+                )
+    if errors:
+        raise ScenarioError(errors)
+
+
 def scenario_reference(scenario: Scenario, finger_name: str, *, ik: str | None = None) -> JointReference:
-    """The desired joint motion of one finger of `scenario` (cubic path + inverse kinematics)."""
+    """The desired joint motion of one finger of `scenario` (cubic path + inverse kinematics).
+
+    Raises
+    ------
+    ScenarioError
+        If the path leaves the joint-limited workspace (naming ``fingers.<name>.trajectory``).
+    """
     setup = scenario.fingers[finger_name]
     p = setup.path
     path = cubic_trajectory(scenario.t0, p.start, p.start_velocity, scenario.tf, p.end, p.end_velocity)
-    return joint_reference(setup.finger, path, method=ik or setup.ik)
+    try:
+        return joint_reference(setup.finger, path, method=ik or setup.ik)
+    except PathOutsideWorkspaceError as exc:
+        raise ScenarioError([f"fingers.{finger_name}.trajectory: {exc}"]) from None
 
 
 def simulate_scenario(scenario: Scenario, finger_name: str, controller_name: str, *,

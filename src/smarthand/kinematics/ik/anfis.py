@@ -41,6 +41,7 @@ from typing import Any, BinaryIO
 
 import numpy as np
 import scipy.linalg
+import scipy.sparse
 from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError, as_array
@@ -77,7 +78,7 @@ _FORMAT_REGRESSOR = "smarthand-anfis"
 _FORMAT_IK = "smarthand-anfis-ik"
 
 #: Largest rule grid accepted; the design matrix has ``m * R * (d + 1)`` entries.
-_MAX_RULES = 65536
+_MAX_RULES = 4096
 
 _PathLike = str | os.PathLike | BinaryIO
 
@@ -130,6 +131,8 @@ def _check_X(X: ArrayLike, name: str = "X") -> NDArray[np.float64]:
     """`X` as a finite float64 array, shape (m, d) with m, d >= 1."""
     if X is None:
         raise SmarthandError(f"`{name}` must be an array of shape (m, d), got None")
+    if scipy.sparse.issparse(X):
+        raise SmarthandError(f"`{name}` is a sparse {type(X).__name__}: sparse input is not supported, pass a dense array")
     try:
         arr = np.asarray(X)
     except ValueError as exc:
@@ -143,7 +146,10 @@ def _check_X(X: ArrayLike, name: str = "X") -> NDArray[np.float64]:
     except ValueError as exc:
         raise SmarthandError(f"`{name}` must be numeric: {exc}") from None
     if arr.ndim != 2:
-        raise SmarthandError(f"`{name}` must be a 2-D array of shape (m, d), got shape {arr.shape}")
+        raise SmarthandError(
+            f"`{name}` must be a 2-D array of shape (m, d), got shape {arr.shape}: Reshape your data, "
+            f"with {name}.reshape(-1, 1) for one input or {name}.reshape(1, -1) for one sample"
+        )
     if arr.shape[0] < 1:
         raise SmarthandError(f"`{name}` has 0 sample(s) (shape={arr.shape}) while a minimum of 1 is required.")
     if arr.shape[1] < 1:
@@ -386,12 +392,14 @@ class ANFISRegressor:
     ----------
     n_mfs : int or tuple of int
         Membership functions per input, the same for every input or one entry
-        per input; the rule grid has ``prod(n_mfs)`` rules.
+        per input; the rule grid has ``prod(n_mfs)`` rules (at most 4096).
     mf : {"gbell", "gauss"}
         Membership family: generalized bell :math:`1/(1 + |(x - c)/a|^{2b})`
         or Gaussian :math:`\exp(-(x - c)^2/2\sigma^2)`.
     epochs : int
         Maximum number of epochs (forward least squares + backward gradient step).
+        The defaults of `n_mfs`, `mf`, `epochs` and of the step-size rule are
+        those of MATLAB's ``genfis1`` and ``anfis``.
     initial_step : float
         Initial step size :math:`\kappa_0` of the premise update (in scaled input units).
     step_increase, step_decrease : float
@@ -435,9 +443,9 @@ class ANFISRegressor:
     def __init__(
         self,
         *,
-        n_mfs: int | tuple[int, ...] = 3,
+        n_mfs: int | tuple[int, ...] = 2,
         mf: str = "gbell",
-        epochs: int = 50,
+        epochs: int = 10,
         initial_step: float = 0.01,
         step_increase: float = 1.1,
         step_decrease: float = 0.9,
@@ -629,7 +637,8 @@ class ANFISRegressor:
         -------
         y : ndarray, shape (m,)
         """
-        return _forward(self._mf_kind, self.premises_, self.coef_, self._scaled(X))
+        U = self._scaled(X)
+        return _forward(self._mf_kind, self.premises_, self.coef_, U)
 
     @property
     def _mf_kind(self) -> str:
@@ -748,14 +757,18 @@ def _write_npz(path: _PathLike, fmt: str, meta: dict[str, Any], arrays: dict[str
 
 
 def _read_npz(path: _PathLike, fmt: str) -> tuple[dict[str, Any], dict[str, NDArray], str]:
-    where = f"`path` {getattr(path, 'name', path)!r}"
-    if not hasattr(path, "read") and not os.path.isfile(path):
+    is_file_object = hasattr(path, "read")
+    where = f"`path` {getattr(path, 'name', '<file object>') if is_file_object else os.fspath(path)!r}"
+    if not is_file_object and not os.path.isfile(path):
         raise SmarthandError(f"{where} is not a file")
     try:
-        with np.load(path, allow_pickle=False) as archive:
+        archive = np.load(path, allow_pickle=False)
+        if not isinstance(archive, np.lib.npyio.NpzFile):
+            raise SmarthandError(f"{where} is not a {fmt} file: not an .npz archive")
+        with archive:
             data = {k: archive[k] for k in archive.files}
-    except AttributeError:  # np.load returned a plain array: an .npy file, not an archive
-        raise SmarthandError(f"{where} is not a {fmt} file: not an .npz archive") from None
+    except SmarthandError:
+        raise
     except Exception as exc:  # a corrupt archive fails in many ways (zip, zlib, npy header, pickle refusal)
         raise SmarthandError(f"{where} is not a readable {fmt} file ({type(exc).__name__}: {exc})") from None
     if "format" not in data or "version" not in data or "metadata" not in data:
@@ -798,7 +811,12 @@ def _ik_features(finger: Finger, inputs: str, phi0: float, targets: NDArray[np.f
     return np.column_stack([np.sqrt(np.maximum(1.0 - r / finger.reach, 0.0)), phi])
 
 
+#: Finger fields that the inverse kinematics depends on: a saved solver is refused for a finger differing in one.
+_KINEMATIC_FIELDS = ("lengths", "joint_limits", "base", "coupling")
+
+
 def _finger_record(finger: Finger) -> dict[str, Any]:
+    """The finger's parameters as JSON values (floats round-trip exactly)."""
     return json.loads(json.dumps(dataclasses.asdict(finger)))
 
 
@@ -817,10 +835,17 @@ class ANFISIK:
     Parameters
     ----------
     finger : Finger
-        A finger with two independent coordinates' worth of workspace (planar targets).
+        A finger with one or two independent coordinates, bounded by the joint
+        limits (a planar target fixes at most two).
     n_mfs : int or tuple of int
-        Membership functions per input, see `ANFISRegressor`.
-    mf : {"gbell", "gauss"}
+        Membership functions per input, see `ANFISRegressor`. The default,
+        sixteen on the radial input and one on the direction, fits the polar
+        inputs: rotating the whole finger by :math:`q_1` about its base gives
+        :math:`\theta_1 = \varphi - g(r)` and :math:`\theta_j = h_j(r)` for the
+        others, so rules linear in :math:`\varphi` need no partition of it.
+    mf : {"gauss", "gbell"}
+        Membership family. Gaussians are the default: on the paper's fingers
+        they were three orders of magnitude more accurate than bells at the same cost.
     epochs : int
         Epochs of hybrid learning per network.
     n_train : int
@@ -858,9 +883,9 @@ class ANFISIK:
         self,
         finger: Finger,
         *,
-        n_mfs: int | tuple[int, ...] = (8, 2),
-        mf: str = "gbell",
-        epochs: int = 40,
+        n_mfs: int | tuple[int, ...] = (16, 1),
+        mf: str = "gauss",
+        epochs: int = 50,
         n_train: int = 2000,
         inputs: str = "stretch",
         rng: np.random.Generator | int | None = 0,
@@ -877,6 +902,11 @@ class ANFISIK:
         self.tolerance = float(tolerance)
         self.phi0 = _reference_angle(finger)
         k = finger.n_independent
+        if k > 2:
+            raise SmarthandError(
+                f"ANFIS inverse kinematics needs at most 2 independent coordinates (a planar target fixes 2); "
+                f"finger {finger.name!r} has {k}: couple its joints or use 'newton'"
+            )
         if models is None:
             if not isinstance(n_train, (int, np.integer)) or isinstance(n_train, bool) or n_train < 1:
                 raise SmarthandError(f"`n_train` must be a positive int, got {n_train!r}")
@@ -955,8 +985,9 @@ class ANFISIK:
         ----------
         path : str, path-like or binary file
         finger : Finger, optional
-            The finger the solver is for; it must have the parameters recorded
-            in the file. Default: the recorded finger.
+            The finger the solver is for; its kinematic parameters (lengths,
+            joint limits, base, coupling) must be those recorded in the file.
+            Default: the recorded finger.
         tolerance : float
             Position tolerance [m] of the results.
 
@@ -973,12 +1004,13 @@ class ANFISIK:
             inputs, phi0, model_meta = meta["inputs"], float(meta["phi0"]), list(meta["models"])
         except (KeyError, TypeError, ValueError) as exc:
             raise SmarthandError(f"{where} is corrupt: missing or invalid entry {exc}") from None
+        given = None if finger is None else _finger_record(finger)
+        diff = [] if given is None else [k for k in _KINEMATIC_FIELDS if given[k] != _finger_record(recorded)[k]]
         if finger is None:
             finger = recorded
-        elif _finger_record(finger) != _finger_record(recorded):
-            diff = sorted(k for k, v in _finger_record(finger).items() if record.get(k) != v)
+        elif diff:
             raise SmarthandError(
-                f"{where} was trained for finger {record.get('name')!r}, whose parameters differ from those of "
+                f"{where} was trained for finger {record.get('name')!r}, whose kinematic parameters differ from those of "
                 f"`finger` {finger.name!r} in {diff}"
             )
         models = [ANFISRegressor._from_arrays(mm, data, f"model{j}.", where) for j, mm in enumerate(model_meta)]
@@ -993,9 +1025,9 @@ class ANFISIK:
 def fit_ik_anfis(
     finger: Finger,
     *,
-    n_mfs: int | tuple[int, ...] = (8, 2),
-    mf: str = "gbell",
-    epochs: int = 40,
+    n_mfs: int | tuple[int, ...] = (16, 1),
+    mf: str = "gauss",
+    epochs: int = 50,
     n_train: int = 2000,
     inputs: str = "stretch",
     rng: np.random.Generator | int | None = 0,

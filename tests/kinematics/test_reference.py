@@ -1,0 +1,149 @@
+"""Tests of the desired joint trajectory q_d(t) built from the fingertip path (eqs. 1-19)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from smarthand import SmarthandError, default_scenario, paper_thumb
+from smarthand.kinematics import (
+    PathOutsideWorkspaceError,
+    forward_kinematics,
+    inverse_kinematics,
+    jacobian,
+    jacobian_dot,
+    joint_reference,
+)
+from smarthand.trajectory import cubic_trajectory
+
+#: FK(q_d(t)) = p_d(t) to 1e-15 m: every evaluation is a converged IK solution (positions ~0.1 m).
+P_ATOL = 1e-15
+#: Five-point differences of q_d in time with H = 1e-2 s over the 20 s paths: truncation H^4 |q^(5)| / 30
+#: ~ 1e-14 rad/s, rounding eps |q| / H^2 ~ 1e-11 rad/s^2; allowed 1e-9 (dq) and 1e-7 (ddq) absolute.
+H = 1e-2
+
+
+def _path(name):
+    sc = default_scenario()
+    s = sc.fingers[name]
+    p = s.path
+    return s.finger, s.ik, cubic_trajectory(sc.t0, p.start, p.start_velocity, sc.tf, p.end, p.end_velocity)
+
+
+@pytest.fixture(scope="module", params=["thumb", "index"])
+def reference(request):
+    f, method, path = _path(request.param)
+    return f, path, joint_reference(f, path, method=method)
+
+
+@pytest.fixture(scope="module")
+def times():
+    return np.linspace(0.0, 20.0, 201)
+
+
+def test_reference_tracks_the_fingertip_path(reference, times):
+    f, path, ref = reference
+    q, dq, ddq = ref(times)
+    p, v, a = path.evaluate(times)
+    assert q.shape == dq.shape == ddq.shape == (201, f.n_joints)
+    np.testing.assert_allclose(forward_kinematics(f, q), p, rtol=0, atol=P_ATOL)
+    assert f.within_limits(q).all()
+    # rates reproduce the fingertip rates (eqs. 12, 15) to 1e-12 of their peak
+    J = jacobian(f, q)
+    np.testing.assert_allclose((J @ dq[..., None])[..., 0], v, rtol=0, atol=1e-12 * np.abs(v).max())
+    acc = (J @ ddq[..., None] + jacobian_dot(f, q, dq) @ dq[..., None])[..., 0]
+    np.testing.assert_allclose(acc, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    # rest at both ends (zero end velocities in Table 1)
+    np.testing.assert_allclose(dq[[0, -1]], 0.0, atol=1e-18)
+
+
+def test_reference_rates_are_time_derivatives_of_q_d(reference):
+    f, path, ref = reference
+    t = np.linspace(1.0, 19.0, 10)
+    k = np.arange(-2, 3)
+    q = ref(t[:, None] + H * k)[0]  # shape (10, 5, n)
+    _, dq, ddq = ref(t)
+    dq_fd = (q[:, 0] - 8 * q[:, 1] + 8 * q[:, 3] - q[:, 4]) / (12 * H)
+    ddq_fd = (-q[:, 0] + 16 * q[:, 1] - 30 * q[:, 2] + 16 * q[:, 3] - q[:, 4]) / (12 * H**2)
+    np.testing.assert_allclose(dq, dq_fd, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(ddq, ddq_fd, rtol=0, atol=1e-7)
+
+
+def test_reference_is_continuous(reference):
+    # no branch jump: on a 1 ms grid consecutive angles differ by at most |dq|max dt (+ 1 % margin)
+    f, path, ref = reference
+    t = np.linspace(0.0, 20.0, 20001)
+    q, dq, _ = ref(t)
+    assert np.abs(np.diff(q, axis=0)).max() <= 1.01 * np.abs(dq).max() * (t[1] - t[0])
+
+
+def test_reference_shapes(reference):
+    f, _, ref = reference
+    n = f.n_joints
+    assert all(x.shape == (n,) for x in ref(3.0))
+    assert all(x.shape == (2, 3, n) for x in ref(np.full((2, 3), 7.5)))
+    q_scalar = ref(7.5)[0]
+    np.testing.assert_array_equal(ref(np.array([7.5]))[0][0], q_scalar)
+
+
+def test_thumb_reference_same_for_analytic_and_newton(times):
+    f, _, path = _path("thumb")
+    qa, dqa, ddqa = joint_reference(f, path, method="analytic")(times)
+    qn, dqn, ddqn = joint_reference(f, path, method="newton", grid=201)(times)
+    # both are converged solutions of the same well-conditioned problem: 1e-12 rad, rad/s, rad/s^2
+    np.testing.assert_allclose(qn, qa, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(dqn, dqa, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(ddqn, ddqa, rtol=0, atol=1e-12)
+
+
+def test_reference_independent_of_the_continuation_grid(times):
+    f, method, path = _path("index")
+    q_fine = joint_reference(f, path, method=method, grid=401)(times)[0]
+    q_coarse = joint_reference(f, path, method=method, grid=41)(times)[0]
+    np.testing.assert_allclose(q_coarse, q_fine, rtol=0, atol=1e-12)
+
+
+# --- bad input ---------------------------------------------------------------------------------------
+
+
+def _first_unreachable(f, path, grid, method):
+    t = np.linspace(path.t0, path.tf, grid)
+    p = path.evaluate(t)[0]
+    bad = ~inverse_kinematics(f, p, method=method).reachable
+    return t[np.argmax(bad)], p[np.argmax(bad)]
+
+
+def test_target_just_out_of_reach_raises():
+    f = paper_thumb()
+    end = [0.0801, 0.0]  # 0.1 mm beyond the 0.08 m reach
+    path = cubic_trajectory(0.0, [0.035, 0.060], [0.0, 0.0], 1.0, end, [0.0, 0.0])
+    with pytest.raises(PathOutsideWorkspaceError, match=r"the fingertip path of finger 'thumb' leaves the joint-limited "
+                       r"workspace at t = [\d.]+ s, p = \[[\d.e-]+, [\d.e-]+\] m"):
+        joint_reference(f, path, method="analytic")
+    assert issubclass(PathOutsideWorkspaceError, SmarthandError)
+
+
+@pytest.mark.parametrize("method", ["analytic", "newton"])
+def test_out_of_workspace_error_reports_the_first_point_outside(method):
+    f = paper_thumb()
+    path = cubic_trajectory(0.0, [0.035, 0.060], [0.0, 0.0], 1.0, [0.0801, 0.0], [0.0, 0.0])
+    t_bad, p_bad = _first_unreachable(f, path, 2001, method)  # t = 0.973 s
+    with pytest.raises(PathOutsideWorkspaceError) as info:
+        joint_reference(f, path, method=method)
+    assert f"at t = {t_bad:.4g} s, p = {np.round(p_bad, 6).tolist()} m" in str(info.value)
+
+
+def test_path_starting_outside_reports_the_start():
+    f = paper_thumb()
+    start = [0.090, 0.0]  # beyond reach at t0
+    path = cubic_trajectory(0.0, start, [0.0, 0.0], 1.0, [0.05, 0.03], [0.0, 0.0])
+    with pytest.raises(PathOutsideWorkspaceError, match=r"at t = 0 s, p = \[0\.09, 0\.0\] m"):
+        joint_reference(f, path, method="analytic")
+
+
+def test_unknown_method_and_analytic_index():
+    f, _, path = _path("index")
+    with pytest.raises(SmarthandError, match=r"`method` must be one of \['analytic', 'newton'\], got 'anfis'"):
+        joint_reference(f, path, method="anfis")
+    with pytest.raises(SmarthandError, match=r"analytic inverse kinematics needs a two-link finger without coupling"):
+        joint_reference(f, path, method="analytic")

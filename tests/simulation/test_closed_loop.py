@@ -1,0 +1,92 @@
+"""Closed-loop runs against the exact linear error dynamics, and integrator convergence."""
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from smarthand import SmarthandError
+from smarthand.control import error_dynamics, lqr_riccati, pid_error_response
+from smarthand.models import ScenarioError, scenario_from_dict
+from smarthand.simulation import check_reachability, scenario_reference, simulate_scenario
+
+# With perfect feedback linearization the error obeys a linear ODE exactly; the
+# simulator integrates the *nonlinear* plant with rtol 1e-10, atol 1e-12.
+LINEAR_ORACLE_ATOL = 1e-8  # rad
+
+
+@pytest.mark.parametrize("finger", ["thumb", "index"])
+def test_pid_error_is_the_closed_form(short_paper, finger):
+    res = simulate_scenario(short_paper, finger, "pid")
+    p = short_paper.pid
+    e_exact = pid_error_response(p.kp, p.ki, p.kd, res.e[0], res.de[0], res.t)
+    np.testing.assert_allclose(res.e, e_exact, atol=LINEAR_ORACLE_ATOL)
+
+
+@pytest.mark.parametrize("finger", ["thumb", "index"])
+def test_lqr_error_is_the_linear_closed_loop(short_paper, finger):
+    res = simulate_scenario(short_paper, finger, "lqr")
+    ric = lqr_riccati(short_paper, finger)
+    n = res.q.shape[1]
+    A, B = error_dynamics(n)
+    x0 = np.concatenate([res.e[0], res.de[0]])
+    sol = solve_ivp(lambda t, x: (A - B @ ric.K_at(t)) @ x, (res.t[0], res.t[-1]), x0, method="DOP853",
+                    rtol=1e-12, atol=1e-14, t_eval=res.t)
+    np.testing.assert_allclose(res.e, sol.y[:n].T, atol=LINEAR_ORACLE_ATOL)
+    np.testing.assert_allclose(res.de, sol.y[n:].T, atol=1e3 * LINEAR_ORACLE_ATOL)
+
+
+def test_integrator_convergence(paper):
+    # Reported errors are right to 1e-6 rad: halving the tolerance exponent changes q by far less.
+    runs = {}
+    for rtol in (1e-8, 1e-10, 1e-12):
+        sc = scenario_from_dict({"simulation": {"rtol": rtol, "atol": rtol * 1e-2}})
+        runs[rtol] = simulate_scenario(sc, "thumb", "pid", reference=scenario_reference(paper, "thumb"))
+    d_coarse = np.abs(runs[1e-8].q - runs[1e-12].q).max()
+    d_default = np.abs(runs[1e-10].q - runs[1e-12].q).max()
+    assert d_default < 1e-8  # the default tolerance is 100x inside the 1e-6 rad promise
+    assert d_default < d_coarse  # and the error shrinks as the tolerance tightens
+
+
+def test_paper_claims(paper):
+    # PID overshoots (30 % from the closed form) and oscillates; the LQR does not.
+    from smarthand.analysis import tracking_metrics
+
+    for finger in ("thumb", "index"):
+        pid = tracking_metrics(*_te(simulate_scenario(paper, finger, "pid")))
+        lqr = tracking_metrics(*_te(simulate_scenario(paper, finger, "lqr")))
+        assert min(pid.overshoot_pct) > 30.0
+        assert max(lqr.overshoot_pct) < 0.1
+        assert max(abs(v) for v in lqr.final_error_rad) < 1e-3
+
+
+def _te(res):
+    return res.t, res.e, res.tau
+
+
+def test_result_shapes_and_sampling(short_paper):
+    res = simulate_scenario(short_paper, "index", "lqr", dt_out=0.05)
+    assert res.success
+    np.testing.assert_allclose(np.diff(res.t), 0.05, rtol=1e-9)
+    assert res.t[0] == 0.0 and res.t[-1] == pytest.approx(4.0)
+    for arr in (res.q_des, res.q, res.dq, res.tau, res.e):
+        assert arr.shape == (len(res.t), 3)
+    np.testing.assert_array_equal(res.q[0], 0.0)  # zero initial joint angles (section 4)
+
+
+def test_unknown_controller(paper):
+    with pytest.raises(SmarthandError, match=r"`controller` must be one of \['lqr', 'pid'\], got 'mpc'"):
+        simulate_scenario(paper, "thumb", "mpc")
+
+
+def test_unreachable_target_is_named():
+    sc = scenario_from_dict({"fingers": {"index": {"trajectory": {"end": [0.2, 0.0]}}}})
+    with pytest.raises(ScenarioError, match=r"fingers\.index\.trajectory\.end: target \[0\.2, 0\.0\] m is outside"):
+        check_reachability(sc)
+
+
+def test_path_leaving_workspace_is_named():
+    # both ends reachable by the thumb, but the straight path between them crosses the unreachable notch
+    sc = scenario_from_dict({"fingers": {"thumb": {"trajectory": {"start": [0.0663, -0.0096], "end": [0.0303, 0.0734]}}}})
+    check_reachability(sc)
+    with pytest.raises(ScenarioError, match=r"fingers\.thumb\.trajectory: the fingertip path of finger 'thumb' leaves"):
+        scenario_reference(sc, "thumb")
