@@ -8,7 +8,6 @@ import pytest
 from smarthand import Finger, SmarthandError, default_scenario, paper_index, paper_thumb
 from smarthand.kinematics import (
     SingularConfigurationError,
-    forward_kinematics,
     inverse_kinematics,
     jacobian,
     jacobian_dot,
@@ -119,7 +118,10 @@ def test_near_singular_but_regular_configuration_is_accepted():
     ("f", "q"), [(paper_thumb(), [0.3, 0.0]), (paper_index(), [0.2, 0.0, 0.0])], ids=["thumb", "index"]
 )
 def test_straight_finger_is_singular(f, q):
-    msg = rf"the Jacobian of finger '{f.name}' is singular at q = \[0\.\d+, 0\.0(, 0\.0)?\] rad \(singular-value ratio .* < 1e-08\)"
+    msg = (
+        rf"the Jacobian of finger '{f.name}' is singular at q = \[0\.\d+, 0\.0(, 0\.0)?\] rad "
+        r"\(singular-value ratio .* < 1e-08\); the fingertip velocity does not determine the joint rates there"
+    )
     with pytest.raises(SingularConfigurationError, match=msg):
         joint_velocities(f, q, [0.0, 0.01])
     with pytest.raises(SingularConfigurationError, match=msg):
@@ -137,7 +139,10 @@ def test_singular_error_names_the_singular_configuration_of_a_batch():
 @pytest.mark.parametrize("n", [1, 3])
 def test_uncoupled_finger_without_two_coordinates(n):
     f = Finger(name="odd", lengths=(0.04,) * n, masses=(1.0,) * n, inertias=(1.0,) * n, joint_limits=((0, 1),) * n)
-    msg = rf"finger 'odd' has {n} independent coordinates; joint rates from fingertip rates need exactly 2 \(use a coupling\)"
+    msg = (
+        rf"finger 'odd' has {n} independent coordinates; joint rates from fingertip rates need exactly 2 "
+        r"\(use a coupling\)"
+    )
     with pytest.raises(SmarthandError, match=msg):
         joint_velocities(f, np.full(n, 0.3), [0.0, 0.01])
     with pytest.raises(SmarthandError, match=msg):

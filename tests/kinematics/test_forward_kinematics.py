@@ -18,8 +18,11 @@ H = 1e-6
 FD_RTOL = 1e-8
 
 
+N_LINKS = st.integers(1, 4)
+
+
 @st.composite
-def fingers(draw, n=st.integers(1, 4)):
+def fingers(draw, n=N_LINKS):
     """Random valid fingers (only the kinematic data matters here) with a base offset."""
     k = draw(n)
     lengths = tuple(draw(st.lists(st.floats(1e-3, 1.0), min_size=k, max_size=k)))
@@ -162,7 +165,9 @@ def test_jacobian_dot_matches_differences_along_a_line(f, qs, dqs):
     dJ = jacobian_dot(f, q0, dq)
     np.testing.assert_allclose(dJ, fd, rtol=0, atol=FD_RTOL * _size(f) * speed**2)
     h2 = 1e-4  # second difference: truncation h2^2 |p''''| / 12, rounding 4 eps reach / h2^2 ~ 1e-8 reach
-    acc = (forward_kinematics(f, q0 + dq * h2) - 2 * forward_kinematics(f, q0) + forward_kinematics(f, q0 - dq * h2)) / h2**2
+    acc = (
+        forward_kinematics(f, q0 + dq * h2) - 2 * forward_kinematics(f, q0) + forward_kinematics(f, q0 - dq * h2)
+    ) / h2**2
     np.testing.assert_allclose(dJ @ dq, acc, rtol=0, atol=1e-6 * _size(f) * speed**4)
 
 
@@ -174,7 +179,10 @@ def test_coupled_jacobian_is_J_S_and_the_derivative_in_theta(rng):
         Jt = coupled_jacobian(f, q)
         np.testing.assert_allclose(Jt, jacobian(f, q) @ S, rtol=0, atol=ATOL_CLOSED)
         fd = np.column_stack(
-            [(forward_kinematics(f, S @ (theta + e)) - forward_kinematics(f, S @ (theta - e))) / (2 * H) for e in H * np.eye(2)]
+            [
+                (forward_kinematics(f, S @ (theta + e)) - forward_kinematics(f, S @ (theta - e))) / (2 * H)
+                for e in H * np.eye(2)
+            ]
         )
         np.testing.assert_allclose(Jt, fd, rtol=0, atol=FD_RTOL * f.reach)
 
@@ -197,7 +205,9 @@ def test_batches_match_single_evaluations(rng):
 
 
 @pytest.mark.parametrize("func", [forward_kinematics, jacobian, link_points, coupled_jacobian])
-@pytest.mark.parametrize(("q", "shape"), [([0.1, 0.2, 0.3], r"\(3,\)"), (0.5, r"\(\)"), (np.zeros((4, 1)), r"\(4, 1\)")])
+@pytest.mark.parametrize(
+    ("q", "shape"), [([0.1, 0.2, 0.3], r"\(3,\)"), (0.5, r"\(\)"), (np.zeros((4, 1)), r"\(4, 1\)")]
+)
 def test_wrong_shape_of_q(func, q, shape):
     with pytest.raises(SmarthandError, match=rf"`q` must have shape \(\.\.\., 2\) for finger 'thumb', got {shape}"):
         func(paper_thumb(), q)

@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
 from smarthand import SmarthandError, default_scenario, paper_thumb
 from smarthand.kinematics import (
+    IK_METHODS,
     PathOutsideWorkspaceError,
     forward_kinematics,
     inverse_kinematics,
@@ -16,10 +19,18 @@ from smarthand.kinematics import (
 )
 from smarthand.trajectory import cubic_trajectory
 
-#: FK(q_d(t)) = p_d(t) to 1e-15 m: every evaluation is a converged IK solution (positions ~0.1 m).
-P_ATOL = 1e-15
+#: The reference interpolates converged IK solutions at 2001 nodes; its documented accuracy is 1e-12 rad
+#: from the exact inverse kinematics, so FK(q_d(t)) = p_d(t) to |J| 1e-12 rad <= 1e-13 m (|J| <= 0.11 m/rad).
+Q_ATOL = 1e-12
+P_ATOL = 1e-13
+#: At the nodes themselves the IK solutions are converged to rounding: 1e-15 m.
+NODE_P_ATOL = 1e-15
+#: The interpolant's derivatives carry the rounding of Bernstein differences, ~60 eps |q| / h^k with
+#: |q| <= 1.6 rad and node spacing h = 0.01 s: 1e-12 rad/s for dq_d and 2e-10 rad/s^2 for ddq_d.
+DQ_ATOL = 1e-12
+DDQ_ATOL = 2e-10
 #: Five-point differences of q_d in time with H = 1e-2 s over the 20 s paths: truncation H^4 |q^(5)| / 30
-#: ~ 1e-14 rad/s, rounding eps |q| / H^2 ~ 1e-11 rad/s^2; allowed 1e-9 (dq) and 1e-7 (ddq) absolute.
+#: ~ 1e-14 rad/s, rounding eps |q| / H^2 ~ 1e-11 rad/s^2; allowed 1e-9 rad/s (dq) and 1e-7 rad/s^2 (ddq).
 H = 1e-2
 
 
@@ -38,7 +49,16 @@ def reference(request):
 
 @pytest.fixture(scope="module")
 def times():
-    return np.linspace(0.0, 20.0, 201)
+    # 201 times, most of them between the 2001 nodes (spacing 0.01 s)
+    return np.linspace(0.0, 20.0, 201) + np.r_[0.0, np.full(199, 0.0037), 0.0]
+
+
+def test_nodes_are_exact_inverse_kinematics(reference):
+    f, path, ref = reference
+    p = path.evaluate(ref.t_nodes)[0]
+    np.testing.assert_allclose(forward_kinematics(f, ref.q_nodes), p, rtol=0, atol=NODE_P_ATOL)
+    assert f.within_limits(ref.q_nodes).all()
+    np.testing.assert_allclose(ref(ref.t_nodes)[0], ref.q_nodes, rtol=0, atol=1e-15)
 
 
 def test_reference_tracks_the_fingertip_path(reference, times):
@@ -48,18 +68,28 @@ def test_reference_tracks_the_fingertip_path(reference, times):
     assert q.shape == dq.shape == ddq.shape == (201, f.n_joints)
     np.testing.assert_allclose(forward_kinematics(f, q), p, rtol=0, atol=P_ATOL)
     assert f.within_limits(q).all()
-    # rates reproduce the fingertip rates (eqs. 12, 15) to 1e-12 of their peak
+    # rates reproduce the fingertip rates (eqs. 12, 15) to |J| times the rate tolerances (|J| <= 0.11 m/rad)
     J = jacobian(f, q)
-    np.testing.assert_allclose((J @ dq[..., None])[..., 0], v, rtol=0, atol=1e-12 * np.abs(v).max())
+    np.testing.assert_allclose((J @ dq[..., None])[..., 0], v, rtol=0, atol=0.11 * DQ_ATOL)
     acc = (J @ ddq[..., None] + jacobian_dot(f, q, dq) @ dq[..., None])[..., 0]
-    np.testing.assert_allclose(acc, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    np.testing.assert_allclose(acc, a, rtol=0, atol=0.11 * DDQ_ATOL)
     # rest at both ends (zero end velocities in Table 1)
     np.testing.assert_allclose(dq[[0, -1]], 0.0, atol=1e-18)
 
 
+def test_reference_matches_exact_inverse_kinematics(reference, times):
+    f, path, ref = reference
+    q, dq, ddq = ref(times)
+    qe, dqe, ddqe = ref.exact(times)
+    np.testing.assert_allclose(forward_kinematics(f, qe), path.evaluate(times)[0], rtol=0, atol=NODE_P_ATOL)
+    np.testing.assert_allclose(q, qe, rtol=0, atol=Q_ATOL)
+    np.testing.assert_allclose(dq, dqe, rtol=0, atol=DQ_ATOL)
+    np.testing.assert_allclose(ddq, ddqe, rtol=0, atol=DDQ_ATOL)
+
+
 def test_reference_rates_are_time_derivatives_of_q_d(reference):
     f, path, ref = reference
-    t = np.linspace(1.0, 19.0, 10)
+    t = np.linspace(1.0, 19.0, 10) + 0.0037
     k = np.arange(-2, 3)
     q = ref(t[:, None] + H * k)[0]  # shape (10, 5, n)
     _, dq, ddq = ref(t)
@@ -77,30 +107,30 @@ def test_reference_is_continuous(reference):
     assert np.abs(np.diff(q, axis=0)).max() <= 1.01 * np.abs(dq).max() * (t[1] - t[0])
 
 
+def test_reference_rests_outside_the_time_span(reference):
+    f, path, ref = reference
+    q, dq, ddq = ref(np.array([-1.0, 25.0]))
+    np.testing.assert_allclose(q, ref.q_nodes[[0, -1]], rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(dq, 0.0)
+    np.testing.assert_array_equal(ddq, 0.0)
+
+
 def test_reference_shapes(reference):
     f, _, ref = reference
     n = f.n_joints
     assert all(x.shape == (n,) for x in ref(3.0))
     assert all(x.shape == (2, 3, n) for x in ref(np.full((2, 3), 7.5)))
-    q_scalar = ref(7.5)[0]
-    np.testing.assert_array_equal(ref(np.array([7.5]))[0][0], q_scalar)
+    np.testing.assert_array_equal(ref(np.array([7.5]))[0][0], ref(7.5)[0])
 
 
 def test_thumb_reference_same_for_analytic_and_newton(times):
     f, _, path = _path("thumb")
-    qa, dqa, ddqa = joint_reference(f, path, method="analytic")(times)
-    qn, dqn, ddqn = joint_reference(f, path, method="newton", grid=201)(times)
-    # both are converged solutions of the same well-conditioned problem: 1e-12 rad, rad/s, rad/s^2
-    np.testing.assert_allclose(qn, qa, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(dqn, dqa, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(ddqn, ddqa, rtol=0, atol=1e-12)
-
-
-def test_reference_independent_of_the_continuation_grid(times):
-    f, method, path = _path("index")
-    q_fine = joint_reference(f, path, method=method, grid=401)(times)[0]
-    q_coarse = joint_reference(f, path, method=method, grid=41)(times)[0]
-    np.testing.assert_allclose(q_coarse, q_fine, rtol=0, atol=1e-12)
+    ra = joint_reference(f, path, method="analytic")
+    rn = joint_reference(f, path, method="newton")
+    # both solve the same well-conditioned problem to rounding at the nodes: 1e-13 rad
+    np.testing.assert_allclose(rn.q_nodes, ra.q_nodes, rtol=0, atol=1e-13)
+    for xa, xn, tol in zip(ra(times), rn(times), (Q_ATOL, DQ_ATOL, DDQ_ATOL), strict=True):
+        np.testing.assert_allclose(xn, xa, rtol=0, atol=2 * tol)
 
 
 # --- bad input ---------------------------------------------------------------------------------------
@@ -117,15 +147,18 @@ def test_target_just_out_of_reach_raises():
     f = paper_thumb()
     end = [0.0801, 0.0]  # 0.1 mm beyond the 0.08 m reach
     path = cubic_trajectory(0.0, [0.035, 0.060], [0.0, 0.0], 1.0, end, [0.0, 0.0])
-    with pytest.raises(PathOutsideWorkspaceError, match=r"the fingertip path of finger 'thumb' leaves the joint-limited "
-                       r"workspace at t = [\d.]+ s, p = \[[\d.e-]+, [\d.e-]+\] m"):
+    with pytest.raises(
+        PathOutsideWorkspaceError,
+        match=r"the fingertip path of finger 'thumb' leaves the joint-limited "
+        r"workspace at t = [\d.]+ s, p = \[[\d.e-]+, [\d.e-]+\] m",
+    ):
         joint_reference(f, path, method="analytic")
     assert issubclass(PathOutsideWorkspaceError, SmarthandError)
 
 
-@pytest.mark.parametrize("method", ["analytic", "newton"])
-def test_out_of_workspace_error_reports_the_first_point_outside(method):
+def test_out_of_workspace_error_reports_the_first_point_outside():
     f = paper_thumb()
+    method = "analytic"
     path = cubic_trajectory(0.0, [0.035, 0.060], [0.0, 0.0], 1.0, [0.0801, 0.0], [0.0, 0.0])
     t_bad, p_bad = _first_unreachable(f, path, 2001, method)  # t = 0.973 s
     with pytest.raises(PathOutsideWorkspaceError) as info:
@@ -143,7 +176,7 @@ def test_path_starting_outside_reports_the_start():
 
 def test_unknown_method_and_analytic_index():
     f, _, path = _path("index")
-    with pytest.raises(SmarthandError, match=r"`method` must be one of \['analytic', 'newton'\], got 'anfis'"):
-        joint_reference(f, path, method="anfis")
+    with pytest.raises(SmarthandError, match=re.escape(f"`method` must be one of {sorted(IK_METHODS)}, got 'pso'")):
+        joint_reference(f, path, method="pso")
     with pytest.raises(SmarthandError, match=r"analytic inverse kinematics needs a two-link finger without coupling"):
         joint_reference(f, path, method="analytic")

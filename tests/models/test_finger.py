@@ -28,8 +28,11 @@ def _kwargs(**override):
     return kw
 
 
+N_LINKS = st.integers(1, 4)
+
+
 @st.composite
-def fingers(draw, n=st.integers(1, 4)):
+def fingers(draw, n=N_LINKS):
     """Random valid fingers: 1-4 links, positive parameters, com on the link, ordered limits."""
     k = draw(n)
     pos = st.floats(1e-3, 1.0, allow_nan=False)
@@ -42,8 +45,8 @@ def fingers(draw, n=st.integers(1, 4)):
         lengths=tuple(lengths),
         masses=tuple(draw(st.lists(pos, min_size=k, max_size=k))),
         inertias=tuple(draw(st.lists(st.floats(1e-9, 1e-2), min_size=k, max_size=k))),
-        com=tuple(f * L for f, L in zip(fractions, lengths)),
-        joint_limits=tuple((lo, lo + w) for lo, w in zip(lows, widths)),
+        com=tuple(f * L for f, L in zip(fractions, lengths, strict=True)),
+        joint_limits=tuple((lo, lo + w) for lo, w in zip(lows, widths, strict=True)),
         base=(draw(st.floats(-0.1, 0.1)), draw(st.floats(-0.1, 0.1))),
     )
 
@@ -146,7 +149,7 @@ def test_random_fingers_round_trip_and_properties(f):
     assert again == f
     n = f.n_joints
     assert f.limits_array.shape == (n, 2) and np.all(f.limits_array[:, 0] < f.limits_array[:, 1])
-    assert all(0.0 <= c <= L for c, L in zip(f.com, f.lengths))
+    assert all(0.0 <= c <= L for c, L in zip(f.com, f.lengths, strict=True))
     assert f.reach == pytest.approx(sum(f.lengths), rel=1e-15)
     np.testing.assert_array_equal(f.independent_limits, f.limits_array)
     mid = f.limits_array.mean(axis=1)
@@ -171,12 +174,12 @@ BAD = [
     (dict(com=(0.05, 0.015)), r"`com\[0\]` must lie in \[0, lengths\[0\]\] = \[0, 0.04\] m, got 0.05"),
     (dict(com=(0.02, -0.001)), r"`com\[1\]` must lie in \[0, lengths\[1\]\] = \[0, 0.03\] m, got -0.001"),
     (dict(com=(0.02, NAN)), r"`com\[1\]` must be finite, got nan"),
-    (dict(base=(1.0, 2.0, 3.0)), r"`base` must have 2 entries"),
+    (dict(base=(1.0, 2.0, 3.0)), r"`base` must have 2 entries, got 3"),
     (dict(base=(0.0, INF)), r"`base\[1\]` must be finite, got inf"),
     (dict(joint_limits=((0, 1),)), r"`joint_limits` must have 2 \(lower, upper\) pairs, got 1"),
     (dict(joint_limits=((1.0, 0.0), (0, 1))), r"`joint_limits\[0\]` must have lower < upper, got \(1.0, 0.0\) rad"),
     (dict(joint_limits=((0, 1), (0.5, 0.5))), r"`joint_limits\[1\]` must have lower < upper, got \(0.5, 0.5\) rad"),
-    (dict(joint_limits=((0, 1, 2), (0, 1))), r"`joint_limits\[0\]` must have 2 entries"),
+    (dict(joint_limits=((0, 1, 2), (0, 1))), r"`joint_limits\[0\]` must have 2 entries, got 3"),
     (dict(joint_limits=((0, INF), (0, 1))), r"`joint_limits\[0\]\[1\]` must be finite, got inf"),
     (dict(joint_limits=(0.0, 1.0)), r"`joint_limits\[0\]` must be a sequence of numbers, got 0.0"),
     (dict(coupling=((1, 0), (0, "x"))), r"`coupling` must be an \(n, k\) matrix of numbers"),
@@ -196,5 +199,5 @@ def test_bad_finger_parameters_raise_with_message(override, match):
 
 def test_joint_limits_not_a_sequence_raises_smarthand_error():
     # `lengths=5` gets a message; `joint_limits=5` must too, not a bare TypeError
-    with pytest.raises(SmarthandError, match=r"`joint_limits`"):
+    with pytest.raises(SmarthandError, match=r"`joint_limits` must be a sequence of \(lower, upper\) pairs, got 5"):
         Finger(**_kwargs(joint_limits=5))

@@ -131,7 +131,15 @@ def test_zero_terminal_weight_and_semidefinite_q_accepted():
     # the paper: "F(tf) can be the zero matrix"; a semidefinite Q is admissible (eq. 35)
     zero = np.zeros((4, 4)).tolist()
     sc = scenario_from_dict(
-        {"controllers": {"lqr": {"allow_indefinite_q": False, "thumb": {"F": zero, "Q": zero}, "index": {"Q": np.eye(6).tolist()}}}}
+        {
+            "controllers": {
+                "lqr": {
+                    "allow_indefinite_q": False,
+                    "thumb": {"F": zero, "Q": zero},
+                    "index": {"Q": np.eye(6).tolist()},
+                }
+            }
+        }
     )
     np.testing.assert_array_equal(sc.lqr["thumb"].F, 0.0)
 
@@ -187,7 +195,10 @@ BAD = [
     ({"fingers": {"thumb": {"lengths": [0.04, INF]}}}, r"fingers\.thumb\.lengths\[1\]: must be finite, got inf"),
     ({"fingers": {"thumb": {"masses": [0.1]}}}, r"fingers\.thumb\.masses: must have 2 entries, got 1"),
     ({"fingers": {"thumb": {"masses": 0.1}}}, r"fingers\.thumb\.masses: must be a list of numbers, got 0\.1"),
-    ({"fingers": {"thumb": {"com": [0.05, 0.02]}}}, r"fingers\.thumb\.com\[0\]: must lie on the link, in \[0, 0\.04\] m, got 0\.05"),
+    (
+        {"fingers": {"thumb": {"com": [0.05, 0.02]}}},
+        r"fingers\.thumb\.com\[0\]: must lie on the link, in \[0, 0\.04\] m, got 0\.05",
+    ),
     ({"fingers": {"thumb": {"com": [-0.01, 0.02]}}}, r"fingers\.thumb\.com\[0\]: must be >= 0, got -0\.01"),
     (
         {"fingers": {"thumb": {"joint_limits_deg": [[90, 0], [-80, 0]]}}},
@@ -197,7 +208,10 @@ BAD = [
         {"fingers": {"thumb": {"joint_limits_deg": [[0, 90]]}}},
         r"fingers\.thumb\.joint_limits_deg: must be a list of 2 \[lower, upper\] pairs",
     ),
-    ({"fingers": {"thumb": {"joint_limits_deg": [[0, 90], [-80]]}}}, r"fingers\.thumb\.joint_limits_deg\[1\]: must have 2 entries"),
+    (
+        {"fingers": {"thumb": {"joint_limits_deg": [[0, 90], [-80]]}}},
+        r"fingers\.thumb\.joint_limits_deg\[1\]: must have 2 entries",
+    ),
     ({"fingers": {"thumb": {"base": [0.0]}}}, r"fingers\.thumb\.base: must have 2 entries, got 1"),
     (
         {"fingers": {"index": {"coupling": [[1, 0], [0, 1]]}}},
@@ -228,11 +242,23 @@ BAD = [
         r"controllers\.lqr\.thumb\.Q: must be symmetric; max \|M - M'\| is 1",
     ),
     (_lqr("thumb", Q=np.eye(3).tolist()), r"controllers\.lqr\.thumb\.Q: must be a 4x4 matrix"),
-    (_lqr("thumb", Q=[[1.0, NAN, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]), r"thumb\.Q\[0\]\[1\]: must be finite"),
-    (_lqr("thumb", R=[[0.0, 0], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is 0"),
-    (_lqr("thumb", R=[[-1.0, 0], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is -1"),
+    (
+        _lqr("thumb", Q=[[1.0, NAN, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
+        r"thumb\.Q\[0\]\[1\]: must be finite",
+    ),
+    (
+        _lqr("thumb", R=[[0.0, 0], [0, 1]]),
+        r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is 0",
+    ),
+    (
+        _lqr("thumb", R=[[-1.0, 0], [0, 1]]),
+        r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is -1",
+    ),
     (_lqr("thumb", R=[[1.0, 0.5], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be symmetric"),
-    (_lqr("thumb", R=[[1.0, 0]]), r"controllers\.lqr\.thumb\.R: must be a 2x2 matrix \(list of 2 rows of 2 numbers\), got 1 rows"),
+    (
+        _lqr("thumb", R=[[1.0, 0]]),
+        r"controllers\.lqr\.thumb\.R: must be a 2x2 matrix \(list of 2 rows of 2 numbers\), got 1 rows",
+    ),
     (_lqr("thumb", F=np.diag([1.0, -1, 1, 1]).tolist()), r"controllers\.lqr\.thumb\.F: must be positive semidefinite"),
     ({"controllers": {"lqr": {"thumb": "x"}}}, r"controllers\.lqr\.thumb: must be a table, got 'x'"),
     ({"figures": {"object_side": 0}}, r"figures\.object_side: must be > 0, got 0"),
@@ -263,6 +289,16 @@ def test_every_problem_is_reported_at_once():
         scenario_from_dict(data)
     keys = sorted(e.split(":")[0] for e in info.value.errors)
     assert keys == ["controllers.pid.kd", "fingers.thumb.masses[0]", "simulation.gravity", "simulation.tff"]
+
+
+def test_a_user_q_does_not_inherit_the_presets_permission():
+    # the paper preset allows its own indefinite Q; a mapping that brings its own Q must opt in itself
+    bad_q = np.diag([1.0, 1.0, -2.0, 1.0]).tolist()
+    with pytest.raises(ScenarioError, match=r"thumb\.Q: must be positive semidefinite; its smallest eigenvalue is -2"):
+        scenario_from_dict({"controllers": {"lqr": {"thumb": {"Q": bad_q}}}})
+    # overriding another weight keeps the preset's own (indefinite) index Q accepted
+    sc = scenario_from_dict({"controllers": {"lqr": {"index": {"F": np.zeros((6, 6)).tolist()}}}})
+    assert np.linalg.eigvalsh(sc.lqr["index"].Q)[0] < 0
 
 
 def test_indefinite_q_refused_for_a_user_q_when_not_allowed():

@@ -87,6 +87,20 @@ def test_unreachable_target_is_named():
 def test_path_leaving_workspace_is_named():
     # both ends reachable by the thumb, but the straight path between them crosses the unreachable notch
     sc = scenario_from_dict({"fingers": {"thumb": {"trajectory": {"start": [0.0663, -0.0096], "end": [0.0303, 0.0734]}}}})
-    check_reachability(sc)
+    with pytest.raises(ScenarioError, match=r"^fingers\.thumb\.trajectory: the desired path leaves the joint-limited "
+                       r"workspace of finger 'thumb' at t = 4\.8 s"):
+        check_reachability(sc)
     with pytest.raises(ScenarioError, match=r"fingers\.thumb\.trajectory: the fingertip path of finger 'thumb' leaves"):
         scenario_reference(sc, "thumb")
+
+
+def test_divergence_is_an_error_naming_time_and_quantity(short_paper):
+    from smarthand.control import make_controller
+    from smarthand.simulation import SimulationDivergedError, simulate
+
+    # a runaway bound below the 0.044 N m the paper's PID commands at t = 0 trips at once
+    ctrl = make_controller("pid", short_paper, "thumb")
+    ref = scenario_reference(short_paper, "thumb")
+    with pytest.raises(SimulationDivergedError, match=r"diverged at t = 0 s: tau_1 = [0-9.e+]+ N m is above 0\.001 N m"):
+        simulate(short_paper.fingers["thumb"].finger, ctrl, ref, t0=0.0, tf=1.0, q0=[0, 0], dq0=[0, 0], g=9.81,
+                 max_torque=1e-3)

@@ -29,7 +29,8 @@ def _scale(A, t, deriv=0):
 def _T(t0, tf):
     """The matrix T of eq. 5, written out."""
     return np.array(
-        [[1, t0, t0**2, t0**3], [0, 1, 2 * t0, 3 * t0**2], [1, tf, tf**2, tf**3], [0, 1, 2 * tf, 3 * tf**2]], dtype=float
+        [[1, t0, t0**2, t0**3], [0, 1, 2 * t0, 3 * t0**2], [1, tf, tf**2, tf**3], [0, 1, 2 * tf, 3 * tf**2]],
+        dtype=float,
     )
 
 
@@ -101,7 +102,7 @@ def test_velocity_and_acceleration_are_time_derivatives():
     traj = cubic_trajectory(0.5, [0.1, -0.2], [0.3, 0.0], 2.5, [0.0, 0.4], [-0.1, 0.2])
     h = 1e-5  # central differences: error h^2 |p'''| / 6 ~ 1e-11 and rounding 1e-16/h ~ 1e-11
     for t in np.linspace(0.6, 2.4, 7):
-        (pm, vm, _), (p, v, a), (pp, vp, _) = traj.evaluate(t - h), traj.evaluate(t), traj.evaluate(t + h)
+        (pm, vm, _), (_, v, a), (pp, vp, _) = traj.evaluate(t - h), traj.evaluate(t), traj.evaluate(t + h)
         np.testing.assert_allclose((pp - pm) / (2 * h), v, rtol=0, atol=1e-9)
         np.testing.assert_allclose((vp - vm) / (2 * h), a, rtol=0, atol=1e-9)
 

@@ -101,20 +101,14 @@ def joint_reference(finger: Finger, path: CubicTrajectory, *, method: str = "new
     t = np.linspace(path.t0, path.tf, grid)
     p, v, a = path.evaluate(t)
     q = np.empty((grid, finger.n_joints))
-    first = solver.solve(p[:1])
-    q[0] = first.q[0]
-    ok = bool(first.reachable[0])
-    for i in range(1, grid):
-        if not ok:
-            break
-        r = solver.solve(p[i : i + 1], initial=q[i - 1 : i])
+    for i in range(grid):
+        r = solver.solve(p[i : i + 1], initial=None if i == 0 else q[i - 1 : i])
+        if not r.reachable[0]:
+            raise PathOutsideWorkspaceError(
+                f"the fingertip path of finger {finger.name!r} leaves the joint-limited workspace at "
+                f"t = {t[i]:.4g} s, p = {np.round(p[i], 6).tolist()} m"
+            )
         q[i] = r.q[0]
-        ok = bool(r.reachable[0])
-    if not ok:
-        raise PathOutsideWorkspaceError(
-            f"the fingertip path of finger {finger.name!r} leaves the joint-limited workspace at "
-            f"t = {t[i if i < grid else 0]:.4g} s, p = {np.round(p[i if i < grid else 0], 6).tolist()} m"
-        )
     dq = joint_velocities(finger, q, v)
     ddq = joint_accelerations(finger, q, dq, a)
     poly = BPoly.from_derivatives(t, np.stack([q, dq, ddq], axis=1), orders=5)

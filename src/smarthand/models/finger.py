@@ -12,13 +12,13 @@ from smarthand._validation import SmarthandError
 __all__ = ["Finger"]
 
 
-def _vector(values, name: str, n: int | None = None) -> tuple[float, ...]:
+def _vector(values, name: str, n: int | None = None, *, each: str = "") -> tuple[float, ...]:
     try:
         out = tuple(float(v) for v in values)
     except (TypeError, ValueError):
         raise SmarthandError(f"`{name}` must be a sequence of numbers, got {values!r}") from None
     if n is not None and len(out) != n:
-        raise SmarthandError(f"`{name}` must have {n} entries (one per link), got {len(out)}")
+        raise SmarthandError(f"`{name}` must have {n} entries{each}, got {len(out)}")
     for i, v in enumerate(out):
         if not np.isfinite(v):
             raise SmarthandError(f"`{name}[{i}]` must be finite, got {v}")
@@ -81,18 +81,22 @@ class Finger:
         set_ = object.__setattr__
         set_(self, "lengths", lengths)
         for attr in ("masses", "inertias"):
-            set_(self, attr, _vector(getattr(self, attr), attr, n))
+            set_(self, attr, _vector(getattr(self, attr), attr, n, each=" (one per link)"))
         for attr, unit in (("lengths", "m"), ("masses", "kg"), ("inertias", "kg m^2")):
             for i, v in enumerate(getattr(self, attr)):
                 if v <= 0:
                     raise SmarthandError(f"`{attr}[{i}]` must be > 0 [{unit}], got {v}")
-        com = tuple(0.5 * L for L in lengths) if self.com is None else _vector(self.com, "com", n)
+        com = tuple(0.5 * L for L in lengths) if self.com is None else _vector(self.com, "com", n, each=" (one per link)")
         for i, (c, L) in enumerate(zip(com, lengths)):
             if not 0.0 <= c <= L:
                 raise SmarthandError(f"`com[{i}]` must lie in [0, lengths[{i}]] = [0, {L}] m, got {c}")
         set_(self, "com", com)
         set_(self, "base", _vector(self.base, "base", 2))
-        limits = tuple(tuple(_vector(pair, f"joint_limits[{i}]", 2)) for i, pair in enumerate(self.joint_limits))
+        try:
+            pairs = list(self.joint_limits)
+        except TypeError:
+            raise SmarthandError(f"`joint_limits` must be a sequence of (lower, upper) pairs, got {self.joint_limits!r}") from None
+        limits = tuple(tuple(_vector(pair, f"joint_limits[{i}]", 2)) for i, pair in enumerate(pairs))
         if len(limits) != n:
             raise SmarthandError(f"`joint_limits` must have {n} (lower, upper) pairs, got {len(limits)}")
         for i, (lo, hi) in enumerate(limits):

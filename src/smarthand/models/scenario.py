@@ -125,7 +125,9 @@ class Scenario:
     lqr : dict of str to LQRWeights
         LQR weights, by finger name.
     allow_indefinite_q : bool
-        Whether an indefinite LQR ``Q`` is accepted.
+        Whether an indefinite LQR ``Q`` is accepted. The default (paper)
+        scenario sets it for its own matrices; a mapping that supplies a ``Q``
+        must set it itself for that ``Q`` to be accepted when indefinite.
     object_side : float
         Side of the square object of figure 4 [m].
     object_center : tuple of float, shape (2,)
@@ -180,6 +182,8 @@ def load_scenario(path: str | Path) -> Scenario:
         text = path.read_text(encoding="utf-8")
     except OSError as exc:
         raise ScenarioError([f"cannot read scenario file {str(path)!r}: {exc.strerror}"]) from None
+    except UnicodeDecodeError as exc:
+        raise ScenarioError([f"scenario file {str(path)!r} is not UTF-8 text: {exc.reason} at byte {exc.start}"]) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -271,11 +275,8 @@ def _check_weight(ck: _Checker, M: NDArray[np.float64], where: str, *, definite:
     if definite and lam <= 0:
         ck.fail(where, f"must be positive definite; its smallest eigenvalue is {lam:.4g}")
     elif not definite and lam < -1e-12 * max(1.0, float(np.max(np.abs(M)))) and not allow_indefinite:
-        ck.fail(
-            where,
-            f"must be positive semidefinite; its smallest eigenvalue is {lam:.4g} "
-            "(set controllers.lqr.allow_indefinite_q = true to run it anyway)",
-        )
+        hint = " (set controllers.lqr.allow_indefinite_q = true to run it anyway)" if where.endswith(".Q") else ""
+        ck.fail(where, f"must be positive semidefinite; its smallest eigenvalue is {lam:.4g}{hint}")
 
 
 IK_METHODS = ("analytic", "newton")
@@ -347,7 +348,7 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
             S = ck.matrix(f["coupling"], f"{where}.coupling", (n, max(k, 1)))
             coupling = tuple(map(tuple, S))
         q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
-        dq0 = ck.vector(f.get("initial_dq", [0.0] * n), f"{where}.initial_dq", n)
+        dq0 = ck.vector(f["initial_dq"], f"{where}.initial_dq", n)
         ik = ck.string(f["ik"], f"{where}.ik", IK_METHODS)
         tr = f["trajectory"]
         path = PathSpec(*(ck.vector(tr[k], f"{where}.trajectory.{k}", 2) for k in ("start", "end", "start_velocity", "end_velocity")))
@@ -365,6 +366,11 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     pid = PIDGains(*(ck.number(pid_raw[k], f"controllers.pid.{k}", nonnegative=True) for k in ("kp", "ki", "kd")))
     lqr_raw = raw["controllers"]["lqr"]
     allow = ck.boolean(lqr_raw["allow_indefinite_q"], "controllers.lqr.allow_indefinite_q")
+    # The paper preset opts in for its own Q matrices only: a file that brings
+    # its own Q must opt in itself.
+    user_lqr = data.get("controllers", {}).get("lqr", {}) if isinstance(data.get("controllers"), dict) else {}
+    user_lqr = user_lqr if isinstance(user_lqr, dict) else {}
+    user_opted = "allow_indefinite_q" in user_lqr
     lqr: dict[str, LQRWeights] = {}
     for name, setup in fingers.items():
         n = setup.finger.n_joints
@@ -376,7 +382,8 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         Q = ck.matrix(w.get("Q"), f"{where}.Q", (2 * n, 2 * n))
         R = ck.matrix(w.get("R"), f"{where}.R", (n, n))
         F = ck.matrix(w.get("F"), f"{where}.F", (2 * n, 2 * n))
-        _check_weight(ck, Q, f"{where}.Q", definite=False, allow_indefinite=allow)
+        own_q = isinstance(user_lqr.get(name), dict) and "Q" in user_lqr[name]
+        _check_weight(ck, Q, f"{where}.Q", definite=False, allow_indefinite=allow and (user_opted or not own_q))
         _check_weight(ck, R, f"{where}.R", definite=True)
         _check_weight(ck, F, f"{where}.F", definite=False)
         lqr[name] = LQRWeights(Q=Q, R=R, F=F)

@@ -1,6 +1,7 @@
 """Closed-loop simulation of the nonlinear finger dynamics."""
 
 from smarthand.simulation.closed_loop import (
+    SimulationDivergedError,
     SimulationResult,
     check_reachability,
     scenario_reference,
@@ -8,4 +9,4 @@ from smarthand.simulation.closed_loop import (
     simulate_scenario,
 )
 
-__all__ = ["SimulationResult", "check_reachability", "scenario_reference", "simulate", "simulate_scenario"]
+__all__ = ["SimulationDivergedError", "SimulationResult", "check_reachability", "scenario_reference", "simulate", "simulate_scenario"]

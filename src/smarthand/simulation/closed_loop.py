@@ -24,7 +24,27 @@ from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.trajectory.cubic import cubic_trajectory
 
-__all__ = ["SimulationResult", "simulate", "simulate_scenario", "scenario_reference", "check_reachability"]
+__all__ = ["SimulationDivergedError", "SimulationResult", "simulate", "simulate_scenario", "scenario_reference", "check_reachability"]
+
+
+#: Torques above this magnitude [N m] mean the closed loop has run away (a finger's are ~1e-2 N m).
+RUNAWAY_TORQUE = 1e3
+
+
+class SimulationDivergedError(SmarthandError):
+    """The closed loop produced a non-finite state or a runaway torque."""
+
+
+def _check_health(t: float, q: NDArray[np.float64], dq: NDArray[np.float64], tau: NDArray[np.float64],
+                  limit: float) -> None:
+    for name, arr, unit in (("q", q, "rad"), ("dq", dq, "rad/s"), ("tau", tau, "N m")):
+        bad = ~np.isfinite(arr) | ((np.abs(arr) > limit) if name == "tau" else False)
+        if np.any(bad):
+            j = int(np.flatnonzero(bad)[0])
+            what = "non-finite" if not np.isfinite(arr[j]) else f"above {limit:g} {unit} in magnitude"
+            raise SimulationDivergedError(
+                f"the simulation diverged at t = {t:.6g} s: {name}_{j + 1} = {arr[j]:.6g} {unit} is {what}"
+            )
 
 
 @dataclass(frozen=True)
@@ -79,7 +99,8 @@ class SimulationResult:
 
 def simulate(finger: Finger, controller: Controller, reference: JointReference, *, t0: float, tf: float,
              q0, dq0, g: float, dt_out: float = 0.01, rtol: float = 1e-10, atol: float = 1e-12,
-             method: str = "DOP853", finger_name: str | None = None) -> SimulationResult:
+             method: str = "DOP853", finger_name: str | None = None,
+             max_torque: float = RUNAWAY_TORQUE) -> SimulationResult:
     """Simulate the closed loop from ``(q0, dq0)`` over ``[t0, tf]``.
 
     Parameters
@@ -101,10 +122,18 @@ def simulate(finger: Finger, controller: Controller, reference: JointReference, 
         Integrator tolerances.
     method : str
         A `solve_ivp` method.
+    max_torque : float
+        A torque of larger magnitude [N m] is treated as divergence.
 
     Returns
     -------
     SimulationResult
+
+    Raises
+    ------
+    SimulationDivergedError
+        If the state becomes non-finite or the torque exceeds `max_torque`,
+        naming the time and the quantity.
     """
     n = finger.n_joints
     q0 = as_array(q0, "q0", (n,))
@@ -119,6 +148,7 @@ def simulate(finger: Finger, controller: Controller, reference: JointReference, 
         q, dq, z = y[:n], y[n : 2 * n], y[2 * n :]
         ref = tuple(r for r in reference(t))
         tau = controller.torque(t, q, dq, ref, z)
+        _check_health(t, q, dq, tau, max_torque)
         ddq = forward_dynamics(finger, q, dq, tau, g=g)
         return np.concatenate([dq, ddq, controller.internal_rate(t, q, dq, ref, z)])
 
@@ -141,23 +171,44 @@ def simulate(finger: Finger, controller: Controller, reference: JointReference, 
                             message=str(sol.message), nfev=int(sol.nfev))
 
 
-def check_reachability(scenario: Scenario) -> None:
-    """Check that every finger's start and end targets lie in its joint-limited workspace.
+def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
+    """Check every finger's targets, and its straight desired path, against its joint-limited workspace.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    samples : int
+        Points along each path at which reachability is checked.
 
     Raises
     ------
     ScenarioError
-        Naming the key of every target no configuration inside the joint limits reaches.
+        Naming the key of every unreachable target (``fingers.<name>.trajectory.start``)
+        and of every path that leaves the workspace part-way (``fingers.<name>.trajectory``).
     """
     errors = []
     for name, setup in scenario.fingers.items():
+        f, spec = setup.finger, setup.path
+        ends_ok = True
         for key in ("start", "end"):
-            p = np.asarray(getattr(setup.path, key), dtype=float)
-            if unreachable_targets(setup.finger, p[None])[0]:
-                dist = float(np.linalg.norm(p - np.asarray(setup.finger.base)))
+            p = np.asarray(getattr(spec, key), dtype=float)
+            if unreachable_targets(f, p[None])[0]:
+                ends_ok = False
+                dist = float(np.linalg.norm(p - np.asarray(f.base)))
                 errors.append(
                     f"fingers.{name}.trajectory.{key}: target {p.tolist()} m is outside the joint-limited workspace "
-                    f"of finger {name!r} (distance {dist:.4g} m from its base, reach {setup.finger.reach:.4g} m)"
+                    f"of finger {name!r} (distance {dist:.4g} m from its base, reach {f.reach:.4g} m)"
+                )
+        if ends_ok:
+            path = cubic_trajectory(scenario.t0, spec.start, spec.start_velocity, scenario.tf, spec.end, spec.end_velocity)
+            t = np.linspace(scenario.t0, scenario.tf, samples)
+            p = path.evaluate(t)[0]
+            bad = np.flatnonzero(unreachable_targets(f, p))
+            if len(bad):
+                i = bad[0]
+                errors.append(
+                    f"fingers.{name}.trajectory: the desired path leaves the joint-limited workspace of finger "
+                    f"{name!r} at t = {t[i]:.4g} s, p = {np.round(p[i], 6).tolist()} m"
                 )
     if errors:
         raise ScenarioError(errors)

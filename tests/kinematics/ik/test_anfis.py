@@ -192,7 +192,7 @@ def test_fits_are_deterministic(fitted):
     again = ANFISRegressor(**model.get_params()).fit(X, y)
     for name in ("coef_", "train_error_", "step_size_", "x_offset_", "x_scale_"):
         np.testing.assert_array_equal(getattr(again, name), getattr(model, name))
-    for P, Q in zip(again.premises_, model.premises_):
+    for P, Q in zip(again.premises_, model.premises_, strict=True):
         np.testing.assert_array_equal(P, Q)
 
 
@@ -303,11 +303,22 @@ def test_bad_files_raise_a_clear_error(saved, tmp_path):
     case(r"format version 2; this smarthand reads version 1", lambda: _rewrite(saved, bad, version=np.array(2)))
     case(r"is corrupt: unreadable version or metadata", lambda: _rewrite(saved, bad, metadata=np.array("{oops")))
     case(r"is corrupt: its metadata is not a JSON object", lambda: _rewrite(saved, bad, metadata=np.array("[1]")))
-    case(r"is corrupt: missing or invalid entry 'params'", lambda: _rewrite(saved, bad, metadata=_metadata(saved, params=None)))
+    case(
+        r"is corrupt: missing or invalid entry 'params'",
+        lambda: _rewrite(saved, bad, metadata=_metadata(saved, params=None)),
+    )
     case(r"is corrupt: missing or invalid entry 'coef'", lambda: _rewrite(saved, bad, coef=None))
-    case(r"is corrupt: invalid membership description mf='tri'", lambda: _rewrite(saved, bad, metadata=_metadata(saved, mf="tri")))
-    case(r"is corrupt: `coef` has shape \(5, 3\), expected \(6, 3\)", lambda: _rewrite(saved, bad, coef=np.zeros((5, 3))))
-    case(r"is corrupt: best epoch 9 outside 0\.\.4", lambda: _rewrite(saved, bad, metadata=_metadata(saved, best_epoch=9)))
+    case(
+        r"is corrupt: invalid membership description mf='tri'",
+        lambda: _rewrite(saved, bad, metadata=_metadata(saved, mf="tri")),
+    )
+    case(
+        r"is corrupt: `coef` has shape \(5, 3\), expected \(6, 3\)", lambda: _rewrite(saved, bad, coef=np.zeros((5, 3)))
+    )
+    case(
+        r"is corrupt: best epoch 9 outside 0\.\.4",
+        lambda: _rewrite(saved, bad, metadata=_metadata(saved, best_epoch=9)),
+    )
     assert len(cases) == 14
     with pytest.raises(SmarthandError, match=r"`path` '.*missing\.npz' is not a file"):
         ANFISRegressor.load(tmp_path / "missing.npz")
@@ -351,7 +362,7 @@ def test_ik_is_registered_and_seeded():
     assert isinstance(solver, ANFISIK)
     same = ANFISIK(finger, **SMALL_IK, rng=np.random.default_rng(3))
     other = ANFISIK(finger, **SMALL_IK, rng=4)
-    for a, b, c in zip(solver.models, same.models, other.models):
+    for a, b, c in zip(solver.models, same.models, other.models, strict=True):
         np.testing.assert_array_equal(a.coef_, b.coef_)
         assert not np.array_equal(a.coef_, c.coef_)
     p = forward_kinematics(finger, [0.3, 0.5, 0.35])
@@ -363,8 +374,9 @@ def test_ik_is_registered_and_seeded():
 def test_ik_input_transforms(inputs):
     finger = paper_thumb()
     calls = []
-    solver = ANFISIK(finger, inputs=inputs, n_mfs=(3, 3), epochs=2, n_train=300,
-                     callback=lambda *a: calls.append(a[:2]))
+    solver = ANFISIK(
+        finger, inputs=inputs, n_mfs=(3, 3), epochs=2, n_train=300, callback=lambda *a: calls.append(a[:2])
+    )
     assert calls == [(0, 0), (0, 1), (1, 0), (1, 1)]
     result = solver.solve(_held_out(finger, n=200))
     assert np.sqrt(np.mean(result.position_error**2)) < 5e-3
@@ -386,8 +398,11 @@ def test_ik_save_load_round_trips_and_checks_the_finger(tmp_path):
     for loaded in (ANFISIK.load(path, thumb), ANFISIK.load(path)):
         assert loaded.finger == thumb and loaded.inputs == solver.inputs
         np.testing.assert_array_equal(loaded.solve(targets).q, solver.solve(targets).q)
-    with pytest.raises(SmarthandError, match=r"was trained for finger 'thumb', whose kinematic parameters differ from "
-                                             r"those of `finger` 'index' in \['lengths', 'joint_limits', 'coupling'\]"):
+    with pytest.raises(
+        SmarthandError,
+        match=r"was trained for finger 'thumb', whose kinematic parameters differ from "
+        r"those of `finger` 'index' in \['lengths', 'joint_limits', 'coupling'\]",
+    ):
         ANFISIK.load(path, paper_index())
     longer = dataclasses.replace(thumb, lengths=(0.04, 0.041))
     with pytest.raises(SmarthandError, match=r"differ from those of `finger` 'thumb' in \['lengths'\]"):
@@ -432,24 +447,60 @@ def _sparse():
 @pytest.mark.parametrize(
     ("call", "error", "match"),
     [
-        (lambda: ANFISRegressor().fit(None, [1.0]), SmarthandError, r"`X` must be an array of shape \(m, d\), got None"),
-        (lambda: ANFISRegressor().fit(_sparse(), np.ones(3)), SmarthandError, r"`X` is a sparse csr_array: sparse input is not supported"),
+        (
+            lambda: ANFISRegressor().fit(None, [1.0]),
+            SmarthandError,
+            r"`X` must be an array of shape \(m, d\), got None",
+        ),
+        (
+            lambda: ANFISRegressor().fit(_sparse(), np.ones(3)),
+            SmarthandError,
+            r"`X` is a sparse csr_array: sparse input is not supported",
+        ),
         (_fit(X=[[1, 2], [3]]), SmarthandError, r"`X` must be a numeric array of shape \(m, d\): "),
-        (_fit(X=np.ones((3, 2)) * 1j), SmarthandError, r"`X` must be real: Complex data not supported, got dtype complex128"),
+        (
+            _fit(X=np.ones((3, 2)) * 1j),
+            SmarthandError,
+            r"`X` must be real: Complex data not supported, got dtype complex128",
+        ),
         (_fit(X=np.array([[1.0, {}]], dtype=object)), TypeError, r"`X` must be numeric: float\(\) argument must be"),
         (_fit(X=np.array([["a", "b"]])), SmarthandError, r"`X` must be numeric: could not convert string to float"),
-        (_fit(X=np.ones(3)), SmarthandError, r"`X` must be a 2-D array of shape \(m, d\), got shape \(3,\): Reshape your data"),
-        (_fit(X=np.ones((0, 2)), y=np.ones(0)), SmarthandError, r"`X` has 0 sample\(s\) \(shape=\(0, 2\)\) while a minimum of 1"),
+        (
+            _fit(X=np.ones(3)),
+            SmarthandError,
+            r"`X` must be a 2-D array of shape \(m, d\), got shape \(3,\): Reshape your data",
+        ),
+        (
+            _fit(X=np.ones((0, 2)), y=np.ones(0)),
+            SmarthandError,
+            r"`X` has 0 sample\(s\) \(shape=\(0, 2\)\) while a minimum of 1",
+        ),
         (_fit(X=np.ones((3, 0))), SmarthandError, r"`X` has 0 feature\(s\) \(shape=\(3, 0\)\) while a minimum of 1"),
-        (_fit(X=np.array([[0.0, 1.0], [np.nan, 2.0]])), SmarthandError, r"`X` must be finite \(no NaN or inf\), got nan at index \(1, 0\)"),
-        (lambda: ANFISRegressor().fit(np.ones((3, 1)), None), SmarthandError, r"`y` is None: ANFISRegressor requires y to be passed"),
+        (
+            _fit(X=np.array([[0.0, 1.0], [np.nan, 2.0]])),
+            SmarthandError,
+            r"`X` must be finite \(no NaN or inf\), got nan at index \(1, 0\)",
+        ),
+        (
+            lambda: ANFISRegressor().fit(np.ones((3, 1)), None),
+            SmarthandError,
+            r"`y` is None: ANFISRegressor requires y to be passed",
+        ),
         (_fit(y=np.ones(4) * 1j), SmarthandError, r"`y` must be real: Complex data not supported"),
         (_fit(y=np.array([1.0, {}, 2.0, 3.0], dtype=object)), TypeError, r"`y` must be numeric: float\(\) argument"),
         (_fit(y=np.array(["a", "b", "c", "d"])), SmarthandError, r"`y` must be numeric: could not convert string"),
         (_fit(y=np.ones((4, 2))), SmarthandError, r"`y` must have shape \(m,\) \(one output\), got \(4, 2\)"),
         (_fit(y=np.ones(3)), SmarthandError, r"`y` must have 4 entries, one per row of the inputs, got 3"),
-        (_fit(y=[0.0, 1.0, np.inf, 2.0]), SmarthandError, r"`y` must be finite \(no NaN or inf\), got inf at index \(2,\)"),
-        (_fit(n_mfs=(2, 2, 2)), SmarthandError, r"`n_mfs` must be a positive int or a tuple of 2 positive ints \(one per input\), got \(2, 2, 2\)"),
+        (
+            _fit(y=[0.0, 1.0, np.inf, 2.0]),
+            SmarthandError,
+            r"`y` must be finite \(no NaN or inf\), got inf at index \(2,\)",
+        ),
+        (
+            _fit(n_mfs=(2, 2, 2)),
+            SmarthandError,
+            r"`n_mfs` must be a positive int or a tuple of 2 positive ints \(one per input\), got \(2, 2, 2\)",
+        ),
         (_fit(n_mfs=0), SmarthandError, r"`n_mfs` must be a positive int or a tuple of 2 positive ints"),
         (_fit(n_mfs=2.5), SmarthandError, r"`n_mfs` must be a positive int .* got 2.5"),
         (_fit(n_mfs=65), SmarthandError, r"`n_mfs` = 65 gives 4225 rules for 2 inputs, more than the 4096 allowed"),
@@ -459,10 +510,26 @@ def _sparse():
         (_fit(step_increase=0.5), SmarthandError, r"`step_increase` must be a finite number >= 1, got 0.5"),
         (_fit(step_decrease=1.5), SmarthandError, r"`step_decrease` must be a finite number in \(0, 1\], got 1.5"),
         (_fit(tol=float("nan")), SmarthandError, r"`tol` must be a finite number >= 0, got nan"),
-        (lambda: ANFISRegressor().set_params(n_rules=3), SmarthandError, r"`n_rules` is not a parameter of ANFISRegressor; valid ones: \['n_mfs'"),
-        (lambda: ANFISRegressor().fit(np.ones((3, 1)), np.ones(3), X_check=np.ones((3, 1))), SmarthandError, r"`X_check` and `y_check` must be given together"),
-        (lambda: ANFISRegressor().fit(np.ones((3, 1)), np.ones(3), X_check=np.ones((3, 2)), y_check=np.ones(3)), SmarthandError, r"`X_check` must have 1 columns like `X`, got shape \(3, 2\)"),
-        (lambda: ANFISRegressor().fit(np.ones((3, 1)), np.ones(3), X_check=np.ones((3, 1)), y_check=np.ones(2)), SmarthandError, r"`y_check` must have 3 entries"),
+        (
+            lambda: ANFISRegressor().set_params(n_rules=3),
+            SmarthandError,
+            r"`n_rules` is not a parameter of ANFISRegressor; valid ones: \['n_mfs'",
+        ),
+        (
+            lambda: ANFISRegressor().fit(np.ones((3, 1)), np.ones(3), X_check=np.ones((3, 1))),
+            SmarthandError,
+            r"`X_check` and `y_check` must be given together",
+        ),
+        (
+            lambda: ANFISRegressor().fit(np.ones((3, 1)), np.ones(3), X_check=np.ones((3, 2)), y_check=np.ones(3)),
+            SmarthandError,
+            r"`X_check` must have 1 columns like `X`, got shape \(3, 2\)",
+        ),
+        (
+            lambda: ANFISRegressor().fit(np.ones((3, 1)), np.ones(3), X_check=np.ones((3, 1)), y_check=np.ones(2)),
+            SmarthandError,
+            r"`y_check` must have 3 entries",
+        ),
         (lambda: step_size_schedule([[1.0, 2.0]]), SmarthandError, r"`errors` must have shape \(n,\), got \(1, 2\)"),
     ],
 )
@@ -473,8 +540,11 @@ def test_fit_error_messages(call, error, match):
 
 def test_predict_error_messages(fitted):
     model = fitted[0]
-    with pytest.raises(SmarthandError, match=r"X has 1 features, but ANFISRegressor is expecting 2 features as input "
-                                             r"\(`X` must have shape \(m, 2\), got \(3, 1\)\)"):
+    with pytest.raises(
+        SmarthandError,
+        match=r"X has 1 features, but ANFISRegressor is expecting 2 features as input "
+        r"\(`X` must have shape \(m, 2\), got \(3, 1\)\)",
+    ):
         model.predict(np.ones((3, 1)))
     with pytest.raises(SmarthandError, match=r"`y` must have 3 entries"):
         model.score(np.ones((3, 2)), np.ones(2))
@@ -482,28 +552,47 @@ def test_predict_error_messages(fitted):
 
 def _coupled_finger():
     # q2 = theta1 + theta2: theta2 is driven by no joint alone, so its box is unbounded
-    return Finger(name="coupled", lengths=(0.04, 0.04), masses=(1.0, 1.0), inertias=(1.0, 1.0),
-                  joint_limits=((0.0, 1.0), (0.0, 1.0)), coupling=((1.0, 0.0), (1.0, 1.0)))
+    return Finger(
+        name="coupled",
+        lengths=(0.04, 0.04),
+        masses=(1.0, 1.0),
+        inertias=(1.0, 1.0),
+        joint_limits=((0.0, 1.0), (0.0, 1.0)),
+        coupling=((1.0, 0.0), (1.0, 1.0)),
+    )
 
 
 def _three_free():
-    return Finger(name="free", lengths=(0.04, 0.04, 0.03), masses=(1.0,) * 3, inertias=(1.0,) * 3,
-                  joint_limits=((0.0, 1.0),) * 3)
+    return Finger(
+        name="free", lengths=(0.04, 0.04, 0.03), masses=(1.0,) * 3, inertias=(1.0,) * 3, joint_limits=((0.0, 1.0),) * 3
+    )
 
 
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: ANFISIK(paper_thumb(), inputs="spherical"), r"`inputs` must be one of \['cartesian', 'polar', 'stretch'\], got 'spherical'"),
+        (
+            lambda: ANFISIK(paper_thumb(), inputs="spherical"),
+            r"`inputs` must be one of \['cartesian', 'polar', 'stretch'\], got 'spherical'",
+        ),
         (lambda: ANFISIK(paper_thumb(), tolerance=0.0), r"`tolerance` must be a number > 0 \[m\], got 0.0"),
         (lambda: ANFISIK(paper_thumb(), n_train=0), r"`n_train` must be a positive int, got 0"),
         (lambda: ANFISIK(_coupled_finger()), r"finger 'coupled' has an unbounded independent coordinate"),
         (lambda: ANFISIK(_three_free()), r"needs at most 2 independent coordinates .* finger 'free' has 3"),
-        (lambda: ANFISIK(paper_thumb(), models=[]), r"`models` must hold 2 networks \(one per independent coordinate\), got 0"),
+        (
+            lambda: ANFISIK(paper_thumb(), models=[]),
+            r"`models` must hold 2 networks \(one per independent coordinate\), got 0",
+        ),
         (lambda: ANFISIK(paper_thumb(), models=[1, 2]), r"`models\[0\]` must be an ANFISRegressor, got int"),
         (lambda: ANFISIK(paper_thumb(), models=[ANFISRegressor(), ANFISRegressor()]), r"not fitted yet"),
-        (lambda: ANFISIK(paper_thumb(), models=[ANFISRegressor(epochs=1).fit(np.eye(3), np.ones(3))] * 2), r"`models\[0\]` must take 2 inputs, got 3"),
-        (lambda: ANFISIK(paper_thumb(), **SMALL_IK).solve(np.ones(3)), r"`targets` must have shape \(n, 2\), got \(3,\)"),
+        (
+            lambda: ANFISIK(paper_thumb(), models=[ANFISRegressor(epochs=1).fit(np.eye(3), np.ones(3))] * 2),
+            r"`models\[0\]` must take 2 inputs, got 3",
+        ),
+        (
+            lambda: ANFISIK(paper_thumb(), **SMALL_IK).solve(np.ones(3)),
+            r"`targets` must have shape \(n, 2\), got \(3,\)",
+        ),
     ],
 )
 def test_ik_error_messages(call, match):

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -62,8 +64,12 @@ def test_every_method_honours_the_result_contract(method):
     np.testing.assert_array_equal(res.reachable, [True, True, False])
     assert res.success is False and res.message == "1 of 3 targets not reached within the joint limits"
     # errors are measured independently of the method
-    np.testing.assert_allclose(res.position_error, np.linalg.norm(forward_kinematics(f, res.q) - targets, axis=-1), rtol=1e-15)
-    assert res.tolerance == POSITION_TOLERANCE
+    np.testing.assert_allclose(
+        res.position_error, np.linalg.norm(forward_kinematics(f, res.q) - targets, axis=-1), rtol=1e-15
+    )
+    # a target counts as reached exactly when it is inside the limits and within the method's own tolerance
+    np.testing.assert_array_equal(res.reachable, res.within_limits & (res.position_error <= res.tolerance))
+    assert res.tolerance >= POSITION_TOLERANCE
     ok = inverse_kinematics(f, reachable[0], method=method)  # a single target, shape (2,)
     assert ok.success and ok.message == "all targets reached" and ok.q.shape == (1, 2)
 
@@ -84,7 +90,8 @@ def test_a_registered_method_plugs_in(monkeypatch):
     p = forward_kinematics(f, [-0.25, -0.25])
     res = inverse_kinematics(f, p, method="fixed", value=-0.25)  # options reach the factory
     assert res.method == "fixed" and res.position_error[0] < P_ATOL and not res.within_limits[0]
-    with pytest.raises(SmarthandError, match=r"\['analytic', 'fixed', 'newton'\]"):
+    assert "fixed" in sorted(IK_METHODS)
+    with pytest.raises(SmarthandError, match=re.escape(f"`method` must be one of {sorted(IK_METHODS)}, got 'nope'")):
         make_ik_solver("nope", f)
 
 
@@ -174,8 +181,14 @@ def elbow_up_thumbs(draw):
     hi1 = draw(st.floats(lo1 + 0.1, 3.1))
     w = draw(st.floats(0.1, 3.0))
     base = (draw(st.floats(-0.05, 0.05)), draw(st.floats(-0.05, 0.05)))
-    return Finger(name="thumb-like", lengths=(L1, L2), masses=(1, 1), inertias=(1, 1),
-                  joint_limits=((lo1, hi1), (-w, 0.0)), base=base)
+    return Finger(
+        name="thumb-like",
+        lengths=(L1, L2),
+        masses=(1, 1),
+        inertias=(1, 1),
+        joint_limits=((lo1, hi1), (-w, 0.0)),
+        base=base,
+    )
 
 
 @settings(deadline=None, max_examples=60, derandomize=True)
@@ -208,8 +221,14 @@ def test_workspace_samples_and_boundary_are_reachable(f):
     # the boundary is the image of the boundary of the independent box, walked counter-clockwise
     (a0, a1), (b0, b1) = f.independent_limits
     s = np.arange(20) / 20
-    theta = np.concatenate([np.c_[a0 + (a1 - a0) * s, np.full(20, b0)], np.c_[np.full(20, a1), b0 + (b1 - b0) * s],
-                            np.c_[a1 - (a1 - a0) * s, np.full(20, b1)], np.c_[np.full(20, a0), b1 - (b1 - b0) * s]])
+    theta = np.concatenate(
+        [
+            np.c_[a0 + (a1 - a0) * s, np.full(20, b0)],
+            np.c_[np.full(20, a1), b0 + (b1 - b0) * s],
+            np.c_[a1 - (a1 - a0) * s, np.full(20, b1)],
+            np.c_[np.full(20, a0), b1 - (b1 - b0) * s],
+        ]
+    )
     edge = workspace_boundary(f, n=20)
     np.testing.assert_allclose(edge, forward_kinematics(f, theta @ S.T), rtol=0, atol=P_ATOL)
     # off the straight-finger edge (a fold of the map, where q is ill-determined) every boundary point is reachable
@@ -228,8 +247,10 @@ def test_points_just_beyond_reach_are_unreachable():
 
 
 def test_unknown_method_lists_the_valid_ones():
-    with pytest.raises(SmarthandError, match=r"`method` must be one of \['analytic', 'newton'\], got 'ga'"):
-        inverse_kinematics(paper_thumb(), [0.04, 0.04], method="ga")
+    assert {"analytic", "newton"} <= set(IK_METHODS)
+    listed = re.escape(f"`method` must be one of {sorted(IK_METHODS)}, got 'pso'")
+    with pytest.raises(SmarthandError, match=listed):
+        inverse_kinematics(paper_thumb(), [0.04, 0.04], method="pso")
 
 
 def test_analytic_refuses_the_index_finger():
@@ -242,8 +263,14 @@ def test_analytic_refuses_the_index_finger():
 
 
 def test_analytic_refuses_a_coupled_two_link_finger():
-    f = Finger(name="one-dof", lengths=(0.04, 0.04), masses=(1, 1), inertias=(1, 1),
-               joint_limits=((0, 1), (-1, 0)), coupling=((1.0,), (-1.0,)))
+    f = Finger(
+        name="one-dof",
+        lengths=(0.04, 0.04),
+        masses=(1, 1),
+        inertias=(1, 1),
+        joint_limits=((0, 1), (-1, 0)),
+        coupling=((1.0,), (-1.0,)),
+    )
     with pytest.raises(SmarthandError, match=r"finger 'one-dof' has 2 joints and 1 independent coordinates"):
         make_ik_solver("analytic", f)
 
