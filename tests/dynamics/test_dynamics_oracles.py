@@ -43,6 +43,10 @@ def _close(got, want, rtol=RTOL):
 
 
 N_LINKS = st.integers(1, 4)
+#: Centre-of-mass positions as fractions of the link: the ends, or 1e-3..1 (no denormal-size levers).
+FRACTIONS = st.one_of(st.just(0.0), st.just(1.0), st.floats(1e-3, 1.0))
+#: Gravity off, or 0.1-20 m/s^2 (no denormal g).
+GRAVITY = st.one_of(st.just(0.0), st.floats(0.1, 20.0))
 
 
 @st.composite
@@ -52,7 +56,7 @@ def fingers(draw, n=N_LINKS):
     lengths = draw(st.lists(st.floats(0.005, 0.2), min_size=k, max_size=k))
     masses = draw(st.lists(st.floats(0.001, 0.5), min_size=k, max_size=k))
     u = draw(st.lists(st.floats(1e-3, 0.5), min_size=k, max_size=k))
-    fractions = draw(st.lists(st.floats(0.0, 1.0), min_size=k, max_size=k))
+    fractions = draw(st.lists(FRACTIONS, min_size=k, max_size=k))
     return Finger(
         name="random",
         lengths=tuple(lengths),
@@ -65,7 +69,7 @@ def fingers(draw, n=N_LINKS):
 
 
 def states(n_max=4):
-    vec = st.lists(st.floats(-np.pi, np.pi), min_size=n_max, max_size=n_max).map(np.array)
+    vec = st.lists(st.floats(-np.pi, np.pi, allow_subnormal=False), min_size=n_max, max_size=n_max).map(np.array)
     return st.tuples(vec, vec.map(lambda x: 3 * x), vec.map(lambda x: 0.01 * x))
 
 
@@ -113,10 +117,10 @@ def gravity_from_jacobians(f, q, g):
     st.floats(0.005, 0.2),
     st.floats(0.001, 0.5),
     st.floats(1e-9, 1e-3),
-    st.floats(0, 1),
+    FRACTIONS,
     st.floats(-4, 4),
     st.floats(-10, 10),
-    st.floats(0, 20),
+    GRAVITY,
 )
 def test_one_link_pendulum(L, m, inertia, frac, q, dq, g):
     r = frac * L
@@ -129,7 +133,7 @@ def test_one_link_pendulum(L, m, inertia, frac, q, dq, g):
 
 
 @settings(deadline=None, max_examples=80, derandomize=True)
-@given(fingers(n=st.just(2)), states(2), st.floats(0, 20))
+@given(fingers(n=st.just(2)), states(2), GRAVITY)
 def test_two_link_textbook_formulas(f, state, g):
     (q1, q2), (dq1, dq2), _ = state
     L1, _ = f.lengths
@@ -151,9 +155,9 @@ def test_two_link_textbook_formulas(f, state, g):
 
 
 @pytest.mark.parametrize("f", [paper_thumb(), paper_index()], ids=["thumb", "index"])
-def test_paper_fingers_hang_and_stand_without_gravity_torque_on_the_last_joint(f):
-    # pointing straight down or up (phi_n = -+pi/2) the last link's weight has no lever arm about its joint
-    # (and then no joint has: all centres of mass are above or below joint 1), to rounding of m g L ~ 1e-2 N m
+def test_paper_fingers_hanging_or_standing_straight_feel_no_gravity_torque(f):
+    # straight down or up (q1 = -+pi/2, other joints 0) every centre of mass is on the vertical through
+    # the joints: no weight has a lever arm, so G = 0 to rounding of m g L ~ 1e-2 N m
     n = f.n_joints
     for angle in (-np.pi / 2, np.pi / 2):
         q = np.zeros(n)
@@ -168,7 +172,7 @@ def test_paper_fingers_hang_and_stand_without_gravity_torque_on_the_last_joint(f
 
 
 @settings(deadline=None, max_examples=80, derandomize=True)
-@given(fingers(), states(), st.floats(0, 20))
+@given(fingers(), states(), GRAVITY)
 def test_mass_matrix_gravity_and_energies_from_com_jacobians(f, state, g):
     n = f.n_joints
     q, dq = state[0][:n], state[1][:n]
@@ -268,7 +272,7 @@ def test_symmetries(f, state, alpha, s):
 
 
 @settings(deadline=None, max_examples=80, derandomize=True)
-@given(fingers(), states(), st.floats(0, 20))
+@given(fingers(), states(), GRAVITY)
 def test_inverse_and_forward_dynamics_are_inverses(f, state, g):
     n = f.n_joints
     q, dq, tau = state[0][:n], state[1][:n], state[2][:n]
@@ -277,14 +281,17 @@ def test_inverse_and_forward_dynamics_are_inverses(f, state, g):
     _close(N, nonlinear_terms(f, q, dq, g=g), rtol=1e-14)
     ddq = forward_dynamics(f, q, dq, tau, g=g)
     # tau -> ddq -> tau loses cond(M) digits only in ddq; the round trip in tau is backward stable:
-    # 1e-13 relative to |tau| + |N|
+    # 1e-13 relative to the terms summed, |tau| + |N| + |M| |ddq|
     tau_back = inverse_dynamics(f, q, dq, ddq, g=g)
-    assert np.abs(tau_back - tau).max() <= 1e-13 * (np.abs(tau).max() + np.abs(N).max() + 1e-300)
-    # ddq -> tau -> ddq, relative to cond(M) |ddq|
+    terms = np.abs(tau).max() + np.abs(N).max() + np.abs(M).max() * np.abs(ddq).max() + 1e-300
+    assert np.abs(tau_back - tau).max() <= 1e-13 * terms
+    # ddq -> tau -> ddq, relative to cond(M) (|ddq| + |M^-1 N|), or to the model's torque unit over the
+    # smallest eigenvalue of M when those vanish
     ddq0 = state[1][:n]
     ddq_back = forward_dynamics(f, q, dq, inverse_dynamics(f, q, dq, ddq0, g=g), g=g)
     cond = np.linalg.cond(M)
-    scale = np.abs(ddq0).max() + np.abs(np.linalg.solve(M, N)).max()
+    unit = 1e-3 * sum(f.masses) * f.reach * (f.reach * (1 + np.abs(dq).max()) ** 2 + g)
+    scale = max(np.abs(ddq0).max() + np.abs(np.linalg.solve(M, N)).max(), unit / np.linalg.eigvalsh(M)[0])
     assert np.abs(ddq_back - ddq0).max() <= 1e-14 * cond * scale
 
 

@@ -48,9 +48,10 @@ def build_model(f: Finger, g: float):
     return model
 
 
-def _close(got, want, rtol=RTOL):
+def _close(got, want, rtol=RTOL, floor=1e-300):
+    """Agreement to `rtol` of the largest entry of `want`, or of `floor` when all entries (nearly) vanish."""
     got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
-    scale = max(np.abs(want).max(), 1e-300)
+    scale = max(np.abs(want).max(), floor)
     err = np.abs(got - want).max()
     assert err <= rtol * scale, (err / scale, got, want)
 
@@ -63,12 +64,15 @@ def check_dynamics(f, q, v, tau, g):
     M_pin = np.triu(M_pin) + np.triu(M_pin, 1).T  # crba fills the upper triangle
     M = mass_matrix(f, q)
     _close(M, M_pin)
-    _close(nonlinear_terms(f, q, v, g=g), pin.rnea(model, data, q, v, np.zeros(n)))  # C + G
-    _close(gravity_vector(f, q, g=g), pin.computeGeneralizedGravity(model, data, q))
+    # torque scale of the model: when every torque vanishes (levers of zero length) rounding is relative to it
+    unit = 1e-3 * sum(f.masses) * f.reach * (f.reach * (1 + np.abs(v).max()) ** 2 + g)
+    _close(nonlinear_terms(f, q, v, g=g), pin.rnea(model, data, q, v, np.zeros(n)), floor=unit)  # C + G
+    _close(gravity_vector(f, q, g=g), pin.computeGeneralizedGravity(model, data, q), floor=unit)
     a = 0.01 * v
-    _close(inverse_dynamics(f, q, v, a, g=g), pin.rnea(model, data, q, v, a))
+    _close(inverse_dynamics(f, q, v, a, g=g), pin.rnea(model, data, q, v, a), floor=unit)
     ddq_pin = pin.aba(model, data, q, v, tau)
-    scale = np.abs(ddq_pin).max() + np.abs(np.linalg.solve(M, tau)).max()
+    # accelerations scale: as given, or the torque unit over the smallest eigenvalue of M when they vanish
+    scale = max(np.abs(ddq_pin).max() + np.abs(np.linalg.solve(M, tau)).max(), unit / np.linalg.eigvalsh(M)[0])
     assert np.abs(forward_dynamics(f, q, v, tau, g=g) - ddq_pin).max() <= 1e-14 * np.linalg.cond(M) * scale
     # energies: Pinocchio's potential is -sum m g'c with the absolute height; ours is zero at joint 1
     assert kinetic_energy(f, q, v) == pytest.approx(pin.computeKineticEnergy(model, data, q, v), rel=RTOL, abs=1e-300)
@@ -127,6 +131,10 @@ def test_crba_lower_triangle_and_paper_straight_finger():
 
 
 N_LINKS = st.integers(1, 4)
+#: Centre-of-mass positions as fractions of the link: the ends, or 1e-3..1 (no denormal-size levers).
+FRACTIONS = st.one_of(st.just(0.0), st.just(1.0), st.floats(1e-3, 1.0))
+#: Gravity off, or 0.1-20 m/s^2 (no denormal g).
+GRAVITY = st.one_of(st.just(0.0), st.floats(0.1, 20.0))
 
 
 @st.composite
@@ -136,7 +144,7 @@ def fingers(draw, n=N_LINKS):
     lengths = draw(st.lists(st.floats(0.005, 0.2), min_size=k, max_size=k))
     masses = draw(st.lists(st.floats(0.001, 0.5), min_size=k, max_size=k))
     u = draw(st.lists(st.floats(1e-3, 0.5), min_size=k, max_size=k))
-    fractions = draw(st.lists(st.floats(0.0, 1.0), min_size=k, max_size=k))
+    fractions = draw(st.lists(FRACTIONS, min_size=k, max_size=k))
     return Finger(
         name="random",
         lengths=tuple(lengths),
@@ -148,11 +156,11 @@ def fingers(draw, n=N_LINKS):
     )
 
 
-vectors = st.lists(st.floats(-np.pi, np.pi), min_size=4, max_size=4).map(np.array)
+vectors = st.lists(st.floats(-np.pi, np.pi, allow_subnormal=False), min_size=4, max_size=4).map(np.array)
 
 
 @settings(deadline=None, max_examples=100, derandomize=True)
-@given(fingers(), vectors, vectors, vectors, st.floats(0.0, 20.0))
+@given(fingers(), vectors, vectors, vectors, GRAVITY)
 def test_random_fingers_agree_with_pinocchio(f, q, v, tau, g):
     n = f.n_joints
     check_dynamics(f, q[:n], 2 * v[:n], 0.01 * tau[:n], g)

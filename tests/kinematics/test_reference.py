@@ -19,16 +19,13 @@ from smarthand.kinematics import (
 )
 from smarthand.trajectory import cubic_trajectory
 
-#: The reference interpolates converged IK solutions at 2001 nodes; its documented accuracy is 1e-12 rad
-#: from the exact inverse kinematics, so FK(q_d(t)) = p_d(t) to |J| 1e-12 rad <= 1e-13 m (|J| <= 0.11 m/rad).
-Q_ATOL = 1e-12
-P_ATOL = 1e-13
-#: At the nodes themselves the IK solutions are converged to rounding: 1e-15 m.
-NODE_P_ATOL = 1e-15
-#: The interpolant's derivatives carry the rounding of Bernstein differences, ~60 eps |q| / h^k with
-#: |q| <= 1.6 rad and node spacing h = 0.01 s: 1e-12 rad/s for dq_d and 2e-10 rad/s^2 for ddq_d.
-DQ_ATOL = 1e-12
-DDQ_ATOL = 2e-10
+#: The reference interpolates converged IK solutions at its nodes (401 by default over 20 s). Its documented
+#: accuracy against inverse kinematics solved at the same instant: 1e-14 rad, 1e-13 rad/s, 1e-11 rad/s^2.
+Q_ATOL = 1e-14
+DQ_ATOL = 1e-13
+DDQ_ATOL = 1e-11
+#: So FK(q_d(t)) = p_d(t) to rounding plus |J| Q_ATOL (|J| <= 0.11 m/rad): 1e-15 m, at the nodes and between them.
+P_ATOL = 1e-15
 #: Five-point differences of q_d in time with H = 1e-2 s over the 20 s paths: truncation H^4 |q^(5)| / 30
 #: ~ 1e-14 rad/s, rounding eps |q| / H^2 ~ 1e-11 rad/s^2; allowed 1e-9 rad/s (dq) and 1e-7 rad/s^2 (ddq).
 H = 1e-2
@@ -49,14 +46,15 @@ def reference(request):
 
 @pytest.fixture(scope="module")
 def times():
-    # 201 times, most of them between the 2001 nodes (spacing 0.01 s)
+    # 201 times, most of them between the nodes (every 0.05 s by default)
     return np.linspace(0.0, 20.0, 201) + np.r_[0.0, np.full(199, 0.0037), 0.0]
 
 
 def test_nodes_are_exact_inverse_kinematics(reference):
     f, path, ref = reference
+    np.testing.assert_array_equal(ref.t_nodes, np.linspace(path.t0, path.tf, len(ref.t_nodes)))
     p = path.evaluate(ref.t_nodes)[0]
-    np.testing.assert_allclose(forward_kinematics(f, ref.q_nodes), p, rtol=0, atol=NODE_P_ATOL)
+    np.testing.assert_allclose(forward_kinematics(f, ref.q_nodes), p, rtol=0, atol=P_ATOL)
     assert f.within_limits(ref.q_nodes).all()
     np.testing.assert_allclose(ref(ref.t_nodes)[0], ref.q_nodes, rtol=0, atol=1e-15)
 
@@ -81,7 +79,7 @@ def test_reference_matches_exact_inverse_kinematics(reference, times):
     f, path, ref = reference
     q, dq, ddq = ref(times)
     qe, dqe, ddqe = ref.exact(times)
-    np.testing.assert_allclose(forward_kinematics(f, qe), path.evaluate(times)[0], rtol=0, atol=NODE_P_ATOL)
+    np.testing.assert_allclose(forward_kinematics(f, qe), path.evaluate(times)[0], rtol=0, atol=P_ATOL)
     np.testing.assert_allclose(q, qe, rtol=0, atol=Q_ATOL)
     np.testing.assert_allclose(dq, dqe, rtol=0, atol=DQ_ATOL)
     np.testing.assert_allclose(ddq, ddqe, rtol=0, atol=DDQ_ATOL)
@@ -162,7 +160,7 @@ def test_out_of_workspace_error_reports_the_first_point_outside():
     path = cubic_trajectory(0.0, [0.035, 0.060], [0.0, 0.0], 1.0, [0.0801, 0.0], [0.0, 0.0])
     t_bad, p_bad = _first_unreachable(f, path, 2001, method)  # t = 0.973 s
     with pytest.raises(PathOutsideWorkspaceError) as info:
-        joint_reference(f, path, method=method)
+        joint_reference(f, path, method=method, grid=2001)
     assert f"at t = {t_bad:.4g} s, p = {np.round(p_bad, 6).tolist()} m" in str(info.value)
 
 

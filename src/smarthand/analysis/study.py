@@ -28,7 +28,8 @@ class StudyResult:
     checks : dict
         ``weights`` (definiteness of each Q, R, F), ``riccati`` (symmetry and
         semidefiniteness of P(t)), ``pid_closed_form`` (poles and the
-        overshoot predicted by the linear error dynamics).
+        overshoot predicted by the linear error dynamics), ``hybrid_vs_exact_ik``
+        (how far the hybrid runs' desired and actual angles are from the exact-IK LQR run's).
     warnings : list of str
         Findings a user should see (e.g. an indefinite Q).
     """
@@ -58,9 +59,14 @@ def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
 
 
 def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr"),
-              fingers: Sequence[str] | None = None,
+              fingers: Sequence[str] | None = None, ik: str | None = None, hybrid: bool = True,
               progress: Callable[[str, SimulationResult], None] | None = None) -> StudyResult:
     """Simulate every finger under every controller and measure each run.
+
+    Runs are keyed ``"controller/finger"``. With `hybrid`, the paper's hybrid
+    controller is added for each finger: the LQR tracking a desired motion
+    whose joint angles come from ``scenario.hybrid_ik`` (ANFIS), keyed
+    ``"anfis+lqr/finger"``.
 
     Parameters
     ----------
@@ -69,6 +75,10 @@ def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr")
         Registered controller names.
     fingers : sequence of str, optional
         Default: every finger of the scenario.
+    ik : str, optional
+        Inverse-kinematics method of the main runs; default each finger's ``ik``.
+    hybrid : bool
+        Add the hybrid runs (unless ``scenario.hybrid_ik`` is ``"none"``).
     progress : callable, optional
         Called as ``progress(key, result)`` after each run.
     """
@@ -85,17 +95,29 @@ def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr")
                                 f"(smallest eigenvalue {ric.min_eigenvalue:.4g})")
     runs: dict[str, SimulationResult] = {}
     metrics: dict[str, Metrics] = {}
+    plan = []
     for name in fingers:
-        ref = scenario_reference(scenario, name)
-        for ctrl in controllers:
-            key = f"{ctrl}/{name}"
-            res = simulate_scenario(scenario, name, ctrl, reference=ref)
-            runs[key] = res
-            metrics[key] = tracking_metrics(res.t, res.e, res.tau)
-            if not res.success:
-                warnings.append(f"run {key} stopped early: {res.message}")
-            if progress is not None:
-                progress(key, res)
+        plan += [(f"{ctrl}/{name}", name, ctrl, ik) for ctrl in controllers]
+    if hybrid and scenario.hybrid_ik != "none":
+        plan += [(f"{scenario.hybrid_ik}+lqr/{name}", name, "lqr", scenario.hybrid_ik) for name in fingers]
+    refs = {}
+    for key, name, ctrl, method in plan:
+        if (name, method) not in refs:
+            refs[name, method] = scenario_reference(scenario, name, ik=method)
+        res = simulate_scenario(scenario, name, ctrl, reference=refs[name, method])
+        runs[key] = res
+        metrics[key] = tracking_metrics(res.t, res.e, res.tau)
+        if not res.success:
+            warnings.append(f"run {key} stopped early: {res.message}")
+        if progress is not None:
+            progress(key, res)
+    hybrid_vs_exact = {}
+    for key, res in runs.items():
+        ctrl, name = key.split("/")
+        exact = runs.get(f"lqr/{name}")
+        if ctrl.endswith("+lqr") and exact is not None:
+            hybrid_vs_exact[key] = {"max_abs_q_des_difference_rad": float(np.max(np.abs(res.q_des - exact.q_des))),
+                                    "max_abs_q_difference_rad": float(np.max(np.abs(res.q - exact.q)))}
     p = scenario.pid
     poles = pid_poles(p.kp, p.ki, p.kd)
     checks = {
@@ -103,5 +125,6 @@ def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr")
         "riccati": riccati,
         "pid_closed_form": {"poles_real": poles.real.tolist(), "poles_imag": poles.imag.tolist(),
                             "overshoot_pct": pid_overshoot_pct(p.kp, p.ki, p.kd)},
+        "hybrid_vs_exact_ik": hybrid_vs_exact,
     }
     return StudyResult(runs=runs, metrics=metrics, checks=checks, warnings=warnings)

@@ -6,9 +6,10 @@ a fine grid, each point seeded by the previous one, and at any other time it
 nodes carry ``q``, ``dq`` and ``ddq`` from eqs. 14-15, and between nodes the
 reference is their quintic Hermite interpolant, so ``dq_d`` and ``ddq_d`` are
 the exact time derivatives of ``q_d`` and a simulator pays no inverse
-kinematics per step. With the default 2001 nodes over the paper's 20 s motion
-the interpolant is within 1e-12 rad of the exact inverse kinematics (see
-`JointReference.exact` and its test).
+kinematics per step. With the default 401 nodes over the paper's 20 s motion
+the interpolant is within 1e-14 rad (q), 1e-13 rad/s and 1e-11 rad/s^2 of
+inverse kinematics solved at the same instant (see `JointReference.exact`
+and its test).
 """
 
 from __future__ import annotations
@@ -76,7 +77,7 @@ class JointReference:
         return q, dq, joint_accelerations(self.finger, q, dq, a)
 
 
-def joint_reference(finger: Finger, path: CubicTrajectory, *, method: str = "newton", grid: int = 2001,
+def joint_reference(finger: Finger, path: CubicTrajectory, *, method: str = "newton", grid: int = 401,
                     solver: IKSolver | None = None) -> JointReference:
     """Build the desired joint trajectory of `finger` along `path`.
 

@@ -128,6 +128,10 @@ class Scenario:
         Whether an indefinite LQR ``Q`` is accepted. The default (paper)
         scenario sets it for its own matrices; a mapping that supplies a ``Q``
         must set it itself for that ``Q`` to be accepted when indefinite.
+    hybrid_ik : str
+        Inverse-kinematics method of the paper's hybrid runs (``"anfis"``), or ``"none"``.
+    ik_options : dict of str to dict
+        Options of each inverse-kinematics method (``seed`` is its random seed).
     object_side : float
         Side of the square object of figure 4 [m].
     object_center : tuple of float, shape (2,)
@@ -146,6 +150,8 @@ class Scenario:
     pid: PIDGains
     lqr: dict[str, LQRWeights]
     allow_indefinite_q: bool
+    hybrid_ik: str
+    ik_options: dict[str, dict[str, Any]]
     object_side: float
     object_center: tuple[float, float]
     raw: dict[str, Any]
@@ -279,9 +285,6 @@ def _check_weight(ck: _Checker, M: NDArray[np.float64], where: str, *, definite:
         ck.fail(where, f"must be positive semidefinite; its smallest eigenvalue is {lam:.4g}{hint}")
 
 
-IK_METHODS = ("analytic", "newton")
-
-
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     """Build a validated `Scenario` from a mapping merged over the default.
 
@@ -349,7 +352,9 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
             coupling = tuple(map(tuple, S))
         q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
         dq0 = ck.vector(f["initial_dq"], f"{where}.initial_dq", n)
-        ik = ck.string(f["ik"], f"{where}.ik", IK_METHODS)
+        ik = f["ik"]
+        if not isinstance(ik, str):
+            ck.fail(f"{where}.ik", f"must be the name of an inverse-kinematics method, got {ik!r}")
         tr = f["trajectory"]
         path = PathSpec(*(ck.vector(tr[k], f"{where}.trajectory.{k}", 2) for k in ("start", "end", "start_velocity", "end_velocity")))
         finger = None
@@ -388,6 +393,25 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         _check_weight(ck, F, f"{where}.F", definite=False)
         lqr[name] = LQRWeights(Q=Q, R=R, F=F)
 
+    ik_raw = raw["ik"]
+    hybrid_ik = ik_raw["hybrid"]
+    if not isinstance(hybrid_ik, str):
+        ck.fail("ik.hybrid", f"must be the name of an inverse-kinematics method or \"none\", got {hybrid_ik!r}")
+    ik_options: dict[str, dict[str, Any]] = {}
+    for method, opts in ik_raw.items():
+        if method == "hybrid":
+            continue
+        ik_options[method] = {}
+        for key, value in opts.items():
+            where = f"ik.{method}.{key}"
+            if isinstance(value, bool) or not isinstance(value, (int, float, str, list)):
+                ck.fail(where, f"must be a number, a string or a list, got {value!r}")
+            elif isinstance(value, float) and not math.isfinite(value):
+                ck.fail(where, f"must be finite, got {value!r}")
+            elif key == "seed" and not (isinstance(value, int) and value >= 0):
+                ck.fail(where, f"must be an integer >= 0, got {value!r}")
+            ik_options[method][key] = tuple(value) if isinstance(value, list) else value
+
     figs = raw["figures"]
     side = ck.number(figs["object_side"], "figures.object_side", positive=True)
     center = ck.vector(figs["object_center"], "figures.object_center", 2)
@@ -395,4 +419,5 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if ck.errors:
         raise ScenarioError(ck.errors)
     return Scenario(t0=t0, tf=tf, dt_out=dt_out, gravity=gravity, rtol=rtol, atol=atol, fingers=fingers, pid=pid,
-                    lqr=lqr, allow_indefinite_q=allow, object_side=side, object_center=center, raw=raw)
+                    lqr=lqr, allow_indefinite_q=allow, hybrid_ik=hybrid_ik, ik_options=ik_options,
+                    object_side=side, object_center=center, raw=raw)

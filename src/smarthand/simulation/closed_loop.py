@@ -19,12 +19,21 @@ from smarthand._validation import SmarthandError, as_array
 from smarthand.control.controllers import Controller, make_controller
 from smarthand.dynamics.numeric import forward_dynamics
 from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
+from smarthand.kinematics.ik.base import IK_METHODS, IKSolver, make_ik_solver
 from smarthand.kinematics.workspace import unreachable_targets
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.trajectory.cubic import cubic_trajectory
 
-__all__ = ["SimulationDivergedError", "SimulationResult", "simulate", "simulate_scenario", "scenario_reference", "check_reachability"]
+__all__ = [
+    "SimulationDivergedError",
+    "SimulationResult",
+    "check_reachability",
+    "scenario_ik_solver",
+    "scenario_reference",
+    "simulate",
+    "simulate_scenario",
+]
 
 
 #: Torques above this magnitude [N m] mean the closed loop has run away (a finger's are ~1e-2 N m).
@@ -188,6 +197,10 @@ def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
     """
     errors = []
     for name, setup in scenario.fingers.items():
+        if setup.ik not in IK_METHODS:
+            errors.append(f"fingers.{name}.ik: must be one of {sorted(IK_METHODS)}, got {setup.ik!r}")
+        elif setup.ik == "analytic" and (setup.finger.n_joints != 2 or setup.finger.n_independent != 2):
+            errors.append(f"fingers.{name}.ik: 'analytic' needs a two-link finger without coupling; use 'newton'")
         f, spec = setup.finger, setup.path
         ends_ok = True
         for key in ("start", "end"):
@@ -214,6 +227,35 @@ def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
         raise ScenarioError(errors)
 
 
+def scenario_ik_solver(scenario: Scenario, finger_name: str, method: str | None = None) -> IKSolver:
+    """Build one finger's inverse-kinematics solver with the scenario's options for that method.
+
+    Parameters
+    ----------
+    method : str, optional
+        Default: the finger's ``ik`` key. Options come from ``ik.<method>``
+        (``seed`` is passed as ``rng``).
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key when the method is unknown or an option is refused.
+    """
+    where = f"fingers.{finger_name}.ik" if method is None else "--ik"
+    method = scenario.fingers[finger_name].ik if method is None else method
+    if method not in IK_METHODS:
+        raise ScenarioError([f"{where}: must be one of {sorted(IK_METHODS)}, got {method!r}"])
+    opts = dict(scenario.ik_options.get(method, {}))
+    if "seed" in opts:
+        opts["rng"] = opts.pop("seed")
+    try:
+        return make_ik_solver(method, scenario.fingers[finger_name].finger, **opts)
+    except TypeError as exc:
+        raise ScenarioError([f"ik.{method}: {exc}"]) from None
+    except SmarthandError as exc:
+        raise ScenarioError([f"{where} = {method!r}: {exc}"]) from None
+
+
 def scenario_reference(scenario: Scenario, finger_name: str, *, ik: str | None = None) -> JointReference:
     """The desired joint motion of one finger of `scenario` (cubic path + inverse kinematics).
 
@@ -225,14 +267,16 @@ def scenario_reference(scenario: Scenario, finger_name: str, *, ik: str | None =
     setup = scenario.fingers[finger_name]
     p = setup.path
     path = cubic_trajectory(scenario.t0, p.start, p.start_velocity, scenario.tf, p.end, p.end_velocity)
+    solver = scenario_ik_solver(scenario, finger_name, ik)
     try:
-        return joint_reference(setup.finger, path, method=ik or setup.ik)
+        return joint_reference(setup.finger, path, solver=solver)
     except PathOutsideWorkspaceError as exc:
         raise ScenarioError([f"fingers.{finger_name}.trajectory: {exc}"]) from None
 
 
 def simulate_scenario(scenario: Scenario, finger_name: str, controller_name: str, *,
-                      reference: JointReference | None = None, dt_out: float | None = None) -> SimulationResult:
+                      reference: JointReference | None = None, ik: str | None = None,
+                      dt_out: float | None = None) -> SimulationResult:
     """Run one finger of `scenario` under a registered controller.
 
     Parameters
@@ -244,12 +288,14 @@ def simulate_scenario(scenario: Scenario, finger_name: str, controller_name: str
         A key of `smarthand.control.CONTROLLERS`.
     reference : JointReference, optional
         Reuse an already built reference.
+    ik : str, optional
+        Inverse-kinematics method of the desired trajectory; default the finger's ``ik``.
     dt_out : float, optional
         Output sampling [s]; default ``scenario.dt_out``.
     """
     controller = make_controller(controller_name, scenario, finger_name)
     setup = scenario.fingers[finger_name]
-    ref = reference if reference is not None else scenario_reference(scenario, finger_name)
+    ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
     return simulate(setup.finger, controller, ref, t0=scenario.t0, tf=scenario.tf, q0=setup.initial_q,
                     dq0=setup.initial_dq, g=scenario.gravity, dt_out=dt_out or scenario.dt_out,
                     rtol=scenario.rtol, atol=scenario.atol, finger_name=finger_name)

@@ -237,8 +237,8 @@ def _log_membership(
         log_mu = -np.log1p(t)
         if not gradient:
             return log_mu, None
-        one_minus_mu = t / (1.0 + t)
         with np.errstate(divide="ignore", invalid="ignore"):
+            one_minus_mu = 1.0 / (1.0 + 1.0 / t)  # t / (1 + t), also for t = 0 and t = inf
             # (1 - mu)/z -> 0 and (1 - mu) log|z| -> 0 at the centre (for b > 1/2): take the limits there
             dc = np.where(az > 0, 2.0 * b * one_minus_mu / (a * z), 0.0)
             db = np.where(az > 0, -2.0 * one_minus_mu * np.log(az), 0.0)
