@@ -39,6 +39,13 @@ def test_not_settled_is_inf_and_zero_error():
 def test_as_dict_lists_per_joint():
     m = tracking_metrics(T, np.stack([np.exp(-T), np.exp(-2 * T)], 1), np.zeros((len(T), 2)))
     d = m.as_dict()
-    assert set(d) == {"overshoot_pct", "settling_time_s", "rms_error_rad", "iae_rad_s", "final_error_rad",
-                      "peak_torque_Nm", "effort_N2m2s"}
+    assert set(d) == {
+        "overshoot_pct",
+        "settling_time_s",
+        "rms_error_rad",
+        "iae_rad_s",
+        "final_error_rad",
+        "peak_torque_Nm",
+        "effort_N2m2s",
+    }
     assert all(len(v) == 2 for v in d.values())

@@ -12,11 +12,16 @@ from smarthand.cli.main import main
 from smarthand.models import default_scenario_text
 
 BAD_CONFIGS = {
-    "negative mass": ("[fingers.thumb]\nmasses = [-0.043, 0.031]\n", r"fingers\.thumb\.masses\[0\]: must be > 0, got -0\.043"),
+    "negative mass": (
+        "[fingers.thumb]\nmasses = [-0.043, 0.031]\n",
+        r"fingers\.thumb\.masses\[0\]: must be > 0, got -0\.043",
+    ),
     "unknown key": ("[simulation]\ntff = 3.0\n", r"simulation\.tff: unknown key; did you mean 'tf'\?"),
     "tf <= t0": ("[simulation]\ntf = 0.0\n", r"simulation\.tf: must be greater than simulation\.t0 = 0\.0, got 0\.0"),
-    "unreachable target": ("[fingers.index.trajectory]\nend = [0.2, 0.0]\n",
-                           r"fingers\.index\.trajectory\.end: target \[0\.2, 0\.0\] m is outside the joint-limited"),
+    "unreachable target": (
+        "[fingers.index.trajectory]\nend = [0.2, 0.0]\n",
+        r"fingers\.index\.trajectory\.end: target \[0\.2, 0\.0\] m is outside the joint-limited",
+    ),
     "not TOML": ("[simulation\n", r"is not valid TOML"),
 }
 
@@ -41,8 +46,24 @@ def test_bad_config_is_refused_cleanly(tmp_path, capsys, case):
 def test_bad_config_no_traceback_in_subprocess(tmp_path):
     cfg = tmp_path / "bad.toml"
     cfg.write_text("[fingers.thumb]\nmasses = [-1.0, 0.031]\n")
-    proc = subprocess.run([sys.executable, "-m", "smarthand", "simulate", "--finger", "thumb", "--controller", "pid",
-                           "--config", str(cfg), "--out", str(tmp_path / "x.csv")], capture_output=True, text=True)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "smarthand",
+            "simulate",
+            "--finger",
+            "thumb",
+            "--controller",
+            "pid",
+            "--config",
+            str(cfg),
+            "--out",
+            str(tmp_path / "x.csv"),
+        ],
+        capture_output=True,
+        text=True,
+    )
     assert proc.returncode == 2
     assert proc.stderr.strip() == "smarthand: error: fingers.thumb.masses[0]: must be > 0, got -1.0"
     assert not (tmp_path / "x.csv").exists()
@@ -53,14 +74,39 @@ def test_reproduce_writes_everything(tmp_path, capsys):
     assert main(["reproduce", "--out", str(out)]) == 0
     stdout = capsys.readouterr().out
     names = {p.name for p in out.iterdir()}
-    assert names == {"fig4_workspace.png", "fig5_pid_thumb.png", "fig6_pid_index.png", "fig7_lqr_thumb.png",
-                     "fig8_lqr_index.png", "metrics.json", "metrics.md", "runs"}
-    assert {p.name for p in (out / "runs").iterdir()} == {"pid_thumb.csv", "pid_index.csv", "lqr_thumb.csv",
-                                                          "lqr_index.csv"}
+    assert names == {
+        "fig4_workspace.png",
+        "fig5_pid_thumb.png",
+        "fig6_pid_index.png",
+        "fig7_lqr_thumb.png",
+        "fig8_lqr_index.png",
+        "fig9_anfis_lqr_thumb.png",
+        "fig10_anfis_lqr_index.png",
+        "metrics.json",
+        "metrics.md",
+        "runs",
+    }
+    assert {p.name for p in (out / "runs").iterdir()} == {
+        "pid_thumb.csv",
+        "pid_index.csv",
+        "lqr_thumb.csv",
+        "lqr_index.csv",
+        "anfis_lqr_thumb.csv",
+        "anfis_lqr_index.csv",
+    }
     for png in out.glob("*.png"):
         assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     data = json.loads((out / "metrics.json").read_text())
-    assert set(data["runs"]) == {"pid/thumb", "pid/index", "lqr/thumb", "lqr/index"}
+    assert set(data["runs"]) == {
+        "pid/thumb",
+        "pid/index",
+        "lqr/thumb",
+        "lqr/index",
+        "anfis+lqr/thumb",
+        "anfis+lqr/index",
+    }
+    # the hybrid (ANFIS desired angles + LQR) run tracks the exact-IK run closely
+    assert data["checks"]["hybrid_vs_exact_ik"]["anfis+lqr/index"]["max_abs_q_des_difference_rad"] < 1e-6
     assert len(data["runs"]["lqr/index"]["rms_error_rad"]) == 3
     assert data["smarthand_version"] and data["scenario"]["simulation"]["tf"] == 20.0
     assert data["checks"]["weights"]["index"]["Q"]["definiteness"] == "indefinite"
@@ -75,8 +121,24 @@ def test_simulate_csv(tmp_path, capsys):
     cfg = tmp_path / "short.toml"
     cfg.write_text("[simulation]\ntf = 2.0\n")
     out = tmp_path / "run.csv"
-    assert main(["simulate", "--finger", "index", "--controller", "lqr", "--config", str(cfg), "--dt-out", "0.1",
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "simulate",
+                "--finger",
+                "index",
+                "--controller",
+                "lqr",
+                "--config",
+                str(cfg),
+                "--dt-out",
+                "0.1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     header, *rows = out.read_text().splitlines()
     cols = header.split(",")
     assert cols == ["t"] + [f"{k}_{j}" for k in ("q_des", "q", "dq", "e", "tau") for j in (1, 2, 3)]
@@ -86,8 +148,9 @@ def test_simulate_csv(tmp_path, capsys):
 
 
 def test_simulate_bad_dt_out(tmp_path, capsys):
-    code = main(["simulate", "--finger", "thumb", "--controller", "pid", "--dt-out", "-1", "--out",
-                 str(tmp_path / "x.csv")])
+    code = main(
+        ["simulate", "--finger", "thumb", "--controller", "pid", "--dt-out", "-1", "--out", str(tmp_path / "x.csv")]
+    )
     assert code == 2
     assert "--dt-out must be in (0, 20] s, got -1.0" in capsys.readouterr().err
 

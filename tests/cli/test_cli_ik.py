@@ -35,20 +35,32 @@ def test_ik_writes_solutions_and_flags_unreachable(tmp_path, capsys, method):
 def test_ik_bad_targets_file(tmp_path, capsys):
     bad = tmp_path / "bad.csv"
     bad.write_text("x,z\n1,2\n")
-    assert main(["ik", "--finger", "thumb", "--method", "analytic", "--targets", str(bad), "--out",
-                 str(tmp_path / "o.csv")]) == 2
+    assert (
+        main(
+            ["ik", "--finger", "thumb", "--method", "analytic", "--targets", str(bad), "--out", str(tmp_path / "o.csv")]
+        )
+        == 2
+    )
     assert "must have the header 'x,y' (metres), got 'x,z'" in capsys.readouterr().err
     bad.write_text("x,y\n1,oops\n")
-    assert main(["ik", "--finger", "thumb", "--method", "analytic", "--targets", str(bad), "--out",
-                 str(tmp_path / "o.csv")]) == 2
+    assert (
+        main(
+            ["ik", "--finger", "thumb", "--method", "analytic", "--targets", str(bad), "--out", str(tmp_path / "o.csv")]
+        )
+        == 2
+    )
     assert "line 2: expected two numbers 'x,y', got '1,oops'" in capsys.readouterr().err
     assert not (tmp_path / "o.csv").exists()
 
 
 def test_analytic_ik_on_index_is_refused(tmp_path, capsys):
     tin = _targets(tmp_path, [(0.065, 0.080)])
-    assert main(["ik", "--finger", "index", "--method", "analytic", "--targets", str(tin), "--out",
-                 str(tmp_path / "o.csv")]) == 2
+    assert (
+        main(
+            ["ik", "--finger", "index", "--method", "analytic", "--targets", str(tin), "--out", str(tmp_path / "o.csv")]
+        )
+        == 2
+    )
     assert "analytic inverse kinematics needs a two-link finger without coupling" in capsys.readouterr().err
 
 
@@ -58,12 +70,44 @@ def test_train_anfis_then_use_the_model(tmp_path, capsys):
     assert "saved to" in capsys.readouterr().out
     tin = _targets(tmp_path, [(0.065, 0.080)])
     out = tmp_path / "o.csv"
-    assert main(["ik", "--finger", "index", "--method", "anfis", "--model", str(model), "--targets", str(tin),
-                 "--out", str(out)]) == 0
+    assert (
+        main(
+            [
+                "ik",
+                "--finger",
+                "index",
+                "--method",
+                "anfis",
+                "--model",
+                str(model),
+                "--targets",
+                str(tin),
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
     assert out.read_text().splitlines()[1].endswith(",true")
     # a model of the index finger is refused for the thumb
-    assert main(["ik", "--finger", "thumb", "--method", "anfis", "--model", str(model), "--targets", str(tin),
-                 "--out", str(tmp_path / "o2.csv")]) == 2
+    assert (
+        main(
+            [
+                "ik",
+                "--finger",
+                "thumb",
+                "--method",
+                "anfis",
+                "--model",
+                str(model),
+                "--targets",
+                str(tin),
+                "--out",
+                str(tmp_path / "o2.csv"),
+            ]
+        )
+        == 2
+    )
     assert "was trained for finger 'index'" in capsys.readouterr().err
     # and an existing file is not overwritten without --force
     assert main(["train-anfis", "--finger", "index", "--out", str(model)]) == 2

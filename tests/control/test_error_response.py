@@ -21,8 +21,15 @@ def test_response_matches_ode():
     # z''' + kd z'' + kp z' + ki z = 0 with e = z', integrated independently by solve_ivp.
     kp, ki, kd = 100.0, 100.0, 100.0
     t = np.linspace(0, 10, 101)
-    sol = solve_ivp(lambda _, x: [x[1], x[2], -ki * x[0] - kp * x[1] - kd * x[2]], (0, 10), [0, 1.0, 0.0],
-                    method="Radau", rtol=1e-12, atol=1e-14, t_eval=t)
+    sol = solve_ivp(
+        lambda _, x: [x[1], x[2], -ki * x[0] - kp * x[1] - kd * x[2]],
+        (0, 10),
+        [0, 1.0, 0.0],
+        method="Radau",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=t,
+    )
     np.testing.assert_allclose(pid_error_response(kp, ki, kd, [1.0], [0.0], t)[:, 0], sol.y[1], atol=1e-9)
 
 

@@ -29,8 +29,15 @@ def test_lqr_error_is_the_linear_closed_loop(short_paper, finger):
     n = res.q.shape[1]
     A, B = error_dynamics(n)
     x0 = np.concatenate([res.e[0], res.de[0]])
-    sol = solve_ivp(lambda t, x: (A - B @ ric.K_at(t)) @ x, (res.t[0], res.t[-1]), x0, method="DOP853",
-                    rtol=1e-12, atol=1e-14, t_eval=res.t)
+    sol = solve_ivp(
+        lambda t, x: (A - B @ ric.K_at(t)) @ x,
+        (res.t[0], res.t[-1]),
+        x0,
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-14,
+        t_eval=res.t,
+    )
     np.testing.assert_allclose(res.e, sol.y[:n].T, atol=LINEAR_ORACLE_ATOL)
     np.testing.assert_allclose(res.de, sol.y[n:].T, atol=1e3 * LINEAR_ORACLE_ATOL)
 
@@ -86,9 +93,14 @@ def test_unreachable_target_is_named():
 
 def test_path_leaving_workspace_is_named():
     # both ends reachable by the thumb, but the straight path between them crosses the unreachable notch
-    sc = scenario_from_dict({"fingers": {"thumb": {"trajectory": {"start": [0.0663, -0.0096], "end": [0.0303, 0.0734]}}}})
-    with pytest.raises(ScenarioError, match=r"^fingers\.thumb\.trajectory: the desired path leaves the joint-limited "
-                       r"workspace of finger 'thumb' at t = 4\.8 s"):
+    sc = scenario_from_dict(
+        {"fingers": {"thumb": {"trajectory": {"start": [0.0663, -0.0096], "end": [0.0303, 0.0734]}}}}
+    )
+    with pytest.raises(
+        ScenarioError,
+        match=r"^fingers\.thumb\.trajectory: the desired path leaves the joint-limited "
+        r"workspace of finger 'thumb' at t = 4\.8 s",
+    ):
         check_reachability(sc)
     with pytest.raises(ScenarioError, match=r"fingers\.thumb\.trajectory: the fingertip path of finger 'thumb' leaves"):
         scenario_reference(sc, "thumb")
@@ -101,6 +113,17 @@ def test_divergence_is_an_error_naming_time_and_quantity(short_paper):
     # a runaway bound below the 0.044 N m the paper's PID commands at t = 0 trips at once
     ctrl = make_controller("pid", short_paper, "thumb")
     ref = scenario_reference(short_paper, "thumb")
-    with pytest.raises(SimulationDivergedError, match=r"diverged at t = 0 s: tau_1 = [0-9.e+]+ N m is above 0\.001 N m"):
-        simulate(short_paper.fingers["thumb"].finger, ctrl, ref, t0=0.0, tf=1.0, q0=[0, 0], dq0=[0, 0], g=9.81,
-                 max_torque=1e-3)
+    with pytest.raises(
+        SimulationDivergedError, match=r"diverged at t = 0 s: tau_1 = [0-9.e+]+ N m is above 0\.001 N m"
+    ):
+        simulate(
+            short_paper.fingers["thumb"].finger,
+            ctrl,
+            ref,
+            t0=0.0,
+            tf=1.0,
+            q0=[0, 0],
+            dq0=[0, 0],
+            g=9.81,
+            max_torque=1e-3,
+        )

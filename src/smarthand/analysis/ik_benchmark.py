@@ -67,9 +67,14 @@ def held_out_targets(finger: Finger, n: int, rng: np.random.Generator | int | No
     return q, forward_kinematics(finger, q)
 
 
-def benchmark_ik(finger: Finger, factories: dict[str, Callable[[], IKSolver]], *, n_targets: int = 200,
-                 rng: np.random.Generator | int | None = 12345,
-                 n_targets_for: dict[str, int] | None = None) -> list[IKBenchmarkRow]:
+def benchmark_ik(
+    finger: Finger,
+    factories: dict[str, Callable[[], IKSolver]],
+    *,
+    n_targets: int = 200,
+    rng: np.random.Generator | int | None = 12345,
+    n_targets_for: dict[str, int] | None = None,
+) -> list[IKBenchmarkRow]:
     """Accuracy and speed of each method on the same held-out targets.
 
     Parameters
@@ -94,13 +99,18 @@ def benchmark_ik(finger: Finger, factories: dict[str, Callable[[], IKSolver]], *
         res = solver.solve(p[:k])
         t2 = time.perf_counter()
         dq = res.q - q_true[:k]
-        rows.append(IKBenchmarkRow(
-            finger=finger.name, method=name, n_targets=k,
-            position_rms_m=float(np.sqrt(np.mean(res.position_error**2))),
-            position_max_m=float(np.max(res.position_error)),
-            joint_rms_rad=float(np.sqrt(np.mean(dq**2))), joint_max_rad=float(np.max(np.abs(dq))),
-            reached_fraction=float(np.mean(res.reachable)), time_per_target_s=(t2 - t1) / k, setup_time_s=t1 - t0,
-        ))
+        rows.append(
+            IKBenchmarkRow(
+                finger=finger.name,
+                method=name,
+                n_targets=k,
+                position_rms_m=float(np.sqrt(np.mean(res.position_error**2))),
+                position_max_m=float(np.max(res.position_error)),
+                joint_rms_rad=float(np.sqrt(np.mean(dq**2))),
+                joint_max_rad=float(np.max(np.abs(dq))),
+                reached_fraction=float(np.mean(res.reachable)),
+                time_per_target_s=(t2 - t1) / k,
+                setup_time_s=t1 - t0,
+            )
+        )
     return rows
-
-

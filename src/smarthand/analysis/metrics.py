@@ -26,8 +26,15 @@ from scipy.integrate import trapezoid
 
 __all__ = ["Metrics", "METRIC_NAMES", "tracking_metrics", "settling_time"]
 
-METRIC_NAMES = ("overshoot_pct", "settling_time_s", "rms_error_rad", "iae_rad_s", "final_error_rad",
-                "peak_torque_Nm", "effort_N2m2s")
+METRIC_NAMES = (
+    "overshoot_pct",
+    "settling_time_s",
+    "rms_error_rad",
+    "iae_rad_s",
+    "final_error_rad",
+    "peak_torque_Nm",
+    "effort_N2m2s",
+)
 
 
 @dataclass(frozen=True)

@@ -58,9 +58,15 @@ def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
     return out, warnings
 
 
-def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr"),
-              fingers: Sequence[str] | None = None, ik: str | None = None, hybrid: bool = True,
-              progress: Callable[[str, SimulationResult], None] | None = None) -> StudyResult:
+def run_study(
+    scenario: Scenario,
+    *,
+    controllers: Sequence[str] = ("pid", "lqr"),
+    fingers: Sequence[str] | None = None,
+    ik: str | None = None,
+    hybrid: bool = True,
+    progress: Callable[[str, SimulationResult], None] | None = None,
+) -> StudyResult:
     """Simulate every finger under every controller and measure each run.
 
     Runs are keyed ``"controller/finger"``. With `hybrid`, the paper's hybrid
@@ -88,11 +94,17 @@ def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr")
     for name in fingers:
         if "lqr" in controllers:
             ric = lqr_riccati(scenario, name)
-            riccati[name] = {"success": ric.success, "max_asymmetry": ric.max_asymmetry,
-                             "min_eigenvalue_P": ric.min_eigenvalue, "P_positive_semidefinite": ric.positive_semidefinite}
+            riccati[name] = {
+                "success": ric.success,
+                "max_asymmetry": ric.max_asymmetry,
+                "min_eigenvalue_P": ric.min_eigenvalue,
+                "P_positive_semidefinite": ric.positive_semidefinite,
+            }
             if not ric.positive_semidefinite:
-                warnings.append(f"Riccati solution P(t) of finger {name!r} is not positive semidefinite "
-                                f"(smallest eigenvalue {ric.min_eigenvalue:.4g})")
+                warnings.append(
+                    f"Riccati solution P(t) of finger {name!r} is not positive semidefinite "
+                    f"(smallest eigenvalue {ric.min_eigenvalue:.4g})"
+                )
     runs: dict[str, SimulationResult] = {}
     metrics: dict[str, Metrics] = {}
     plan = []
@@ -116,15 +128,20 @@ def run_study(scenario: Scenario, *, controllers: Sequence[str] = ("pid", "lqr")
         ctrl, name = key.split("/")
         exact = runs.get(f"lqr/{name}")
         if ctrl.endswith("+lqr") and exact is not None:
-            hybrid_vs_exact[key] = {"max_abs_q_des_difference_rad": float(np.max(np.abs(res.q_des - exact.q_des))),
-                                    "max_abs_q_difference_rad": float(np.max(np.abs(res.q - exact.q)))}
+            hybrid_vs_exact[key] = {
+                "max_abs_q_des_difference_rad": float(np.max(np.abs(res.q_des - exact.q_des))),
+                "max_abs_q_difference_rad": float(np.max(np.abs(res.q - exact.q))),
+            }
     p = scenario.pid
     poles = pid_poles(p.kp, p.ki, p.kd)
     checks = {
         "weights": weights,
         "riccati": riccati,
-        "pid_closed_form": {"poles_real": poles.real.tolist(), "poles_imag": poles.imag.tolist(),
-                            "overshoot_pct": pid_overshoot_pct(p.kp, p.ki, p.kd)},
+        "pid_closed_form": {
+            "poles_real": poles.real.tolist(),
+            "poles_imag": poles.imag.tolist(),
+            "overshoot_pct": pid_overshoot_pct(p.kp, p.ki, p.kd),
+        },
         "hybrid_vs_exact_ik": hybrid_vs_exact,
     }
     return StudyResult(runs=runs, metrics=metrics, checks=checks, warnings=warnings)

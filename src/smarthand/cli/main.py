@@ -30,13 +30,24 @@ __all__ = ["main"]
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
-FIGURES = {"pid/thumb": "fig5_pid_thumb.png", "pid/index": "fig6_pid_index.png",
-           "lqr/thumb": "fig7_lqr_thumb.png", "lqr/index": "fig8_lqr_index.png",
-           "anfis+lqr/thumb": "fig9_anfis_lqr_thumb.png", "anfis+lqr/index": "fig10_anfis_lqr_index.png"}
+FIGURES = {
+    "pid/thumb": "fig5_pid_thumb.png",
+    "pid/index": "fig6_pid_index.png",
+    "lqr/thumb": "fig7_lqr_thumb.png",
+    "lqr/index": "fig8_lqr_index.png",
+    "anfis+lqr/thumb": "fig9_anfis_lqr_thumb.png",
+    "anfis+lqr/index": "fig10_anfis_lqr_index.png",
+}
 _LABELS = {"pid": "PID controller", "lqr": "finite-time LQR", "anfis+lqr": "hybrid ANFIS + finite-time LQR"}
-_METRIC_HEADERS = {"overshoot_pct": "overshoot [%]", "settling_time_s": "settling [s]", "rms_error_rad": "RMS e [rad]",
-                   "iae_rad_s": "IAE [rad s]", "final_error_rad": "e(tf) [rad]", "peak_torque_Nm": "peak |tau| [N m]",
-                   "effort_N2m2s": "effort [N^2 m^2 s]"}
+_METRIC_HEADERS = {
+    "overshoot_pct": "overshoot [%]",
+    "settling_time_s": "settling [s]",
+    "rms_error_rad": "RMS e [rad]",
+    "iae_rad_s": "IAE [rad s]",
+    "final_error_rad": "e(tf) [rad]",
+    "peak_torque_Nm": "peak |tau| [N m]",
+    "effort_N2m2s": "effort [N^2 m^2 s]",
+}
 
 
 def _scenario(path: str | None) -> Scenario:
@@ -52,8 +63,13 @@ def _provenance(scenario: Scenario) -> dict:
             deps[dist] = version(dist)
         except PackageNotFoundError:
             deps[dist] = None
-    return {"smarthand_version": smarthand.__version__, "python": platform.python_version(),
-            "platform": platform.platform(), "dependencies": deps, "scenario": scenario.raw}
+    return {
+        "smarthand_version": smarthand.__version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "dependencies": deps,
+        "scenario": scenario.raw,
+    }
 
 
 def _file_stem(key: str) -> str:
@@ -88,14 +104,16 @@ def _metrics_markdown(study: StudyResult, scenario: Scenario) -> str:
         "",
         metrics_table(study),
         "",
-        f"PID closed-form check (perfect feedback linearization): poles "
+        "PID closed-form check (perfect feedback linearization): poles "
         + ", ".join(f"{a:.5g}{b:+.5g}j" for a, b in zip(pid["poles_real"], pid["poles_imag"]))
         + f"; predicted overshoot {pid['overshoot_pct']:.4f} % for every joint.",
         "",
     ]
     for key, d in study.checks["hybrid_vs_exact_ik"].items():
-        lines.append(f"Hybrid run {key}: desired angles within {d['max_abs_q_des_difference_rad']:.2g} rad and "
-                     f"actual angles within {d['max_abs_q_difference_rad']:.2g} rad of the exact-IK LQR run.")
+        lines.append(
+            f"Hybrid run {key}: desired angles within {d['max_abs_q_des_difference_rad']:.2g} rad and "
+            f"actual angles within {d['max_abs_q_difference_rad']:.2g} rad of the exact-IK LQR run."
+        )
     lines.append("")
     if study.warnings:
         lines += ["## Warnings", ""] + [f"- {w}" for w in study.warnings] + [""]
@@ -124,16 +142,23 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
         fingers = {name: s.finger for name, s in scenario.fingers.items()}
         paths = {name: np.array([s.path.start, s.path.end]) for name, s in scenario.fingers.items()}
-        figs = {"fig4_workspace.png": plot_workspace(fingers, object_center=scenario.object_center,
-                                                     object_side=scenario.object_side, paths=paths)}
+        figs = {
+            "fig4_workspace.png": plot_workspace(
+                fingers, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
+            )
+        }
         for key, res in study.runs.items():
             ctrl, finger = key.split("/")
             fname = FIGURES.get(key, f"fig_{_file_stem(key)}.png")
             figs[fname] = plot_tracking(res, title=f"{_LABELS.get(ctrl, ctrl)}, {finger}")
         for fname, fig in figs.items():
             fig.savefig(tmp / fname, dpi=120)
-        payload = {"runs": {k: m.as_dict() for k, m in study.metrics.items()}, "checks": study.checks,
-                   "warnings": study.warnings, **_provenance(scenario)}
+        payload = {
+            "runs": {k: m.as_dict() for k, m in study.metrics.items()},
+            "checks": study.checks,
+            "warnings": study.warnings,
+            **_provenance(scenario),
+        }
         atomic_file(tmp / "metrics.json", json_text(payload))
         atomic_file(tmp / "metrics.md", _metrics_markdown(study, scenario))
     print()
@@ -154,8 +179,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
     atomic_file(Path(args.out), csv_text(res), force=args.force)
     m = tracking_metrics(res.t, res.e, res.tau).as_dict()
-    print(f"{args.controller}/{args.finger}: {len(res.t)} samples to {args.out}; "
-          f"RMS error {', '.join(f'{v:.4g}' for v in m['rms_error_rad'])} rad")
+    print(
+        f"{args.controller}/{args.finger}: {len(res.t)} samples to {args.out}; "
+        f"RMS error {', '.join(f'{v:.4g}' for v in m['rms_error_rad'])} rad"
+    )
     if not res.success:
         print(f"smarthand: error: the run stopped early: {res.message}", file=sys.stderr)
         return 1
@@ -170,8 +197,10 @@ def cmd_equations(args: argparse.Namespace) -> int:
     f = scenario.fingers[args.finger].finger
     print(format_equations(f.n_joints, fmt=args.format, finger_name=args.finger))
     c = "%" if args.format == "latex" else ""
-    print(f"\n{c}Parameters of {args.finger!r}: L = {list(f.lengths)} m, m = {list(f.masses)} kg, "
-          f"I = {list(f.inertias)} kg m^2, r = {list(f.com)} m, g = {scenario.gravity} m/s^2")
+    print(
+        f"\n{c}Parameters of {args.finger!r}: L = {list(f.lengths)} m, m = {list(f.masses)} kg, "
+        f"I = {list(f.inertias)} kg m^2, r = {list(f.com)} m, g = {scenario.gravity} m/s^2"
+    )
     return 0
 
 
@@ -180,7 +209,9 @@ def _read_targets(path: str) -> np.ndarray:
         with open(path, encoding="utf-8") as fh:
             header = fh.readline().strip().split(",")
             if [h.strip() for h in header] != ["x", "y"]:
-                raise SmarthandError(f"--targets {path!r} must have the header 'x,y' (metres), got {','.join(header)!r}")
+                raise SmarthandError(
+                    f"--targets {path!r} must have the header 'x,y' (metres), got {','.join(header)!r}"
+                )
             rows = []
             for lineno, line in enumerate(fh, start=2):
                 if not line.strip():
@@ -188,8 +219,9 @@ def _read_targets(path: str) -> np.ndarray:
                 try:
                     x, y = (float(v) for v in line.split(","))
                 except ValueError:
-                    raise SmarthandError(f"--targets {path!r} line {lineno}: expected two numbers 'x,y', "
-                                         f"got {line.strip()!r}") from None
+                    raise SmarthandError(
+                        f"--targets {path!r} line {lineno}: expected two numbers 'x,y', got {line.strip()!r}"
+                    ) from None
                 if not (np.isfinite(x) and np.isfinite(y)):
                     raise SmarthandError(f"--targets {path!r} line {lineno}: coordinates must be finite, got {x}, {y}")
                 rows.append((x, y))
@@ -222,11 +254,15 @@ def cmd_ik(args: argparse.Namespace) -> int:
         lines.append(",".join([f"{v:.17g}" for v in (*p, *q, err)] + ["true" if ok else "false"]))
     atomic_file(Path(args.out), "\n".join(lines) + "\n", force=args.force)
     n_bad = int(np.count_nonzero(~res.reachable))
-    print(f"{args.method} inverse kinematics of {len(targets)} targets for {args.finger!r} to {args.out}: "
-          f"max position error {np.max(res.position_error):.3g} m; {n_bad} unreachable")
+    print(
+        f"{args.method} inverse kinematics of {len(targets)} targets for {args.finger!r} to {args.out}: "
+        f"max position error {np.max(res.position_error):.3g} m; {n_bad} unreachable"
+    )
     if n_bad:
-        print(f"smarthand: warning: {n_bad} target(s) not reached within the joint limits "
-              "(flagged reachable = false)", file=sys.stderr)
+        print(
+            f"smarthand: warning: {n_bad} target(s) not reached within the joint limits (flagged reachable = false)",
+            file=sys.stderr,
+        )
     return 0
 
 
@@ -246,6 +282,7 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
     total = finger.n_independent * int(opts.get("epochs", 50))
     start = time.perf_counter()
     with tqdm(total=total, desc=f"training ANFIS ({args.finger})", unit="epoch", file=sys.stderr) as bar:
+
         def callback(coordinate: int, epoch: int, train: float, check: float) -> None:
             bar.set_postfix(network=coordinate + 1, rmse=f"{train:.2e}")
             bar.update(1)
@@ -261,9 +298,12 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
         tmp.replace(out)
     finally:
         tmp.unlink(missing_ok=True)
-    print(f"trained {finger.n_independent} ANFIS networks for {args.finger!r} in {elapsed:.2f} s "
-          f"(seed {seed}); final training RMSE "
-          + ", ".join(f"{m.train_error_[-1]:.3g}" for m in solver.models) + f" rad; saved to {out}")
+    print(
+        f"trained {finger.n_independent} ANFIS networks for {args.finger!r} in {elapsed:.2f} s "
+        f"(seed {seed}); final training RMSE "
+        + ", ".join(f"{m.train_error_[-1]:.3g}" for m in solver.models)
+        + f" rad; saved to {out}"
+    )
     return 0
 
 
@@ -279,21 +319,34 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
         factories = {m: (lambda m=m, name=name: scenario_ik_solver(scenario, name, m)) for m in methods}
         # what the input transform buys: the same ANFIS fed raw (x, y), with a 5 x 5 grid of bells
         factories["anfis, raw (x, y) inputs"] = lambda name=name: make_ik_solver(
-            "anfis", scenario.fingers[name].finger, inputs="cartesian", n_mfs=(5, 5), mf="gbell")
+            "anfis", scenario.fingers[name].finger, inputs="cartesian", n_mfs=(5, 5), mf="gbell"
+        )
         print(f"benchmarking {', '.join(methods)} on {args.n_targets} held-out targets of {name!r} ...", flush=True)
-        rows += benchmark_ik(setup.finger, factories, n_targets=args.n_targets, rng=args.seed,
-                             n_targets_for={"ga": min(args.n_targets, args.ga_targets)})
-    head = ("| finger | method | targets | position RMS [m] | position max [m] | joint RMS [rad] | joint max [rad] "
-            "| reached | time/target [s] | setup (training) [s] |")
+        rows += benchmark_ik(
+            setup.finger,
+            factories,
+            n_targets=args.n_targets,
+            rng=args.seed,
+            n_targets_for={"ga": min(args.n_targets, args.ga_targets)},
+        )
+    head = (
+        "| finger | method | targets | position RMS [m] | position max [m] | joint RMS [rad] | joint max [rad] "
+        "| reached | time/target [s] | setup (training) [s] |"
+    )
     lines = [head, "|" + "---|" * 10]
     for r in rows:
-        lines.append(f"| {r.finger} | {r.method} | {r.n_targets} | {r.position_rms_m:.3g} | {r.position_max_m:.3g} | "
-                     f"{r.joint_rms_rad:.3g} | {r.joint_max_rad:.3g} | {100 * r.reached_fraction:.0f} % | "
-                     f"{r.time_per_target_s:.3g} | {r.setup_time_s:.3g} |")
+        lines.append(
+            f"| {r.finger} | {r.method} | {r.n_targets} | {r.position_rms_m:.3g} | {r.position_max_m:.3g} | "
+            f"{r.joint_rms_rad:.3g} | {r.joint_max_rad:.3g} | {100 * r.reached_fraction:.0f} % | "
+            f"{r.time_per_target_s:.3g} | {r.setup_time_s:.3g} |"
+        )
     print("\n".join(lines))
     if args.out:
-        atomic_file(Path(args.out), json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed,
-                                               **_provenance(scenario)}), force=args.force)
+        atomic_file(
+            Path(args.out),
+            json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **_provenance(scenario)}),
+            force=args.force,
+        )
         print(f"wrote {args.out}")
     return 0
 
@@ -316,8 +369,11 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("reproduce", help="run the paper's study: figures 4-8, metrics, CSV time series")
     p.add_argument("--out", default="smarthand-out", help="output directory (default: ./smarthand-out)")
     p.add_argument("--config", help="scenario TOML file merged over the default (see `smarthand config show`)")
-    p.add_argument("--ik", choices=sorted(IK_METHODS), help="inverse kinematics of the desired motion "
-                   "(default: each finger's `ik` key: analytic thumb, Newton index)")
+    p.add_argument(
+        "--ik",
+        choices=sorted(IK_METHODS),
+        help="inverse kinematics of the desired motion (default: each finger's `ik` key: analytic thumb, Newton index)",
+    )
     p.add_argument("--force", action="store_true", help="replace the output directory if it exists")
     p.set_defaults(func=cmd_reproduce)
 

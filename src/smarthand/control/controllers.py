@@ -48,13 +48,15 @@ class Controller(Protocol):
     name: str
     n_internal: int
 
-    def torque(self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference,
-               z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def torque(
+        self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference, z: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Joint torques [N m], shape (n,)."""
         ...
 
-    def internal_rate(self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference,
-                      z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def internal_rate(
+        self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference, z: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Rate of the internal state, shape (n_internal,)."""
         ...
 
@@ -64,11 +66,15 @@ class OuterLoop(Protocol):
 
     n_internal: int
 
-    def input(self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def input(
+        self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Commanded error acceleration ``u`` [rad/s^2], shape (n,)."""
         ...
 
-    def internal_rate(self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]) -> NDArray[np.float64]:
+    def internal_rate(
+        self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]
+    ) -> NDArray[np.float64]:
         """Rate of the internal state."""
         ...
 

@@ -34,7 +34,9 @@ def pid_poles(kp: float, ki: float, kd: float) -> NDArray[np.complex128]:
     return np.roots([1.0, kd, kp, ki])
 
 
-def pid_error_response(kp: float, ki: float, kd: float, e0: ArrayLike, de0: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
+def pid_error_response(
+    kp: float, ki: float, kd: float, e0: ArrayLike, de0: ArrayLike, t: ArrayLike
+) -> NDArray[np.float64]:
     """Exact error :math:`e(t)` per joint, shape ``t.shape + (n,)`` [rad], with ``z(0) = 0``."""
     t = np.asarray(t, dtype=float)
     e0 = np.atleast_1d(np.asarray(e0, dtype=float))

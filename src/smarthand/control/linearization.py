@@ -35,8 +35,15 @@ def error_dynamics(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     return A, B
 
 
-def computed_torque(finger: Finger, q: NDArray[np.float64], dq: NDArray[np.float64], ddq_d: NDArray[np.float64],
-                    u: NDArray[np.float64], *, g: float) -> NDArray[np.float64]:
+def computed_torque(
+    finger: Finger,
+    q: NDArray[np.float64],
+    dq: NDArray[np.float64],
+    ddq_d: NDArray[np.float64],
+    u: NDArray[np.float64],
+    *,
+    g: float,
+) -> NDArray[np.float64]:
     """Torque :math:`\\tau = M(q)(\\ddot q_d - u) + N(q, \\dot q)` [N m] (eq. 32).
 
     Parameters

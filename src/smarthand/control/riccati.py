@@ -84,9 +84,19 @@ class RiccatiSolution:
         return self.R_inv_Bt @ self.P
 
 
-def solve_differential_riccati(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: ArrayLike, F: ArrayLike,
-                               t0: float, tf: float, *, rtol: float = 1e-12, atol: float = 1e-12,
-                               method: str = "DOP853") -> RiccatiSolution:
+def solve_differential_riccati(
+    A: ArrayLike,
+    B: ArrayLike,
+    Q: ArrayLike,
+    R: ArrayLike,
+    F: ArrayLike,
+    t0: float,
+    tf: float,
+    *,
+    rtol: float = 1e-12,
+    atol: float = 1e-12,
+    method: str = "DOP853",
+) -> RiccatiSolution:
     """Solve the differential Riccati equation (eq. 37) backwards from ``P(tf) = F`` (eq. 38).
 
     Parameters
@@ -137,5 +147,13 @@ def solve_differential_riccati(A: ArrayLike, B: ArrayLike, Q: ArrayLike, R: Arra
     asym = float(np.max(np.abs(P - np.swapaxes(P, -1, -2))))
     Psym = 0.5 * (P + np.swapaxes(P, -1, -2))
     min_eig = float(np.min(np.linalg.eigvalsh(Psym)))
-    return RiccatiSolution(t=sol.t[::-1].copy(), P=Psym, success=bool(sol.success), message=str(sol.message),
-                           max_asymmetry=asym, min_eigenvalue=min_eig, R_inv_Bt=R_inv_Bt, _dense=sol.sol)
+    return RiccatiSolution(
+        t=sol.t[::-1].copy(),
+        P=Psym,
+        success=bool(sol.success),
+        message=str(sol.message),
+        max_asymmetry=asym,
+        min_eigenvalue=min_eig,
+        R_inv_Bt=R_inv_Bt,
+        _dense=sol.sol,
+    )

@@ -15,7 +15,7 @@ import numpy as np
 import sympy as sp
 from numpy.typing import ArrayLike, NDArray
 
-from smarthand._validation import SmarthandError, as_array
+from smarthand._validation import as_array
 from smarthand.dynamics.symbolic import derive_dynamics
 from smarthand.models.finger import Finger
 
@@ -88,8 +88,9 @@ def nonlinear_terms(finger: Finger, q: ArrayLike, dq: ArrayLike, *, g: float = S
     return coriolis(finger, q, dq) + gravity_vector(finger, q, g=g)
 
 
-def mass_matrix_and_bias(finger: Finger, q: ArrayLike, dq: ArrayLike, *,
-                         g: float = STANDARD_GRAVITY) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+def mass_matrix_and_bias(
+    finger: Finger, q: ArrayLike, dq: ArrayLike, *, g: float = STANDARD_GRAVITY
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """:math:`M(q)` and :math:`N(q, \\dot q)` in one evaluation (the simulator's hot path).
 
     Returns
@@ -103,15 +104,17 @@ def mass_matrix_and_bias(finger: Finger, q: ArrayLike, dq: ArrayLike, *,
     return np.asarray(M, dtype=float), np.asarray(N, dtype=float)[:, 0]
 
 
-def inverse_dynamics(finger: Finger, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, *,
-                     g: float = STANDARD_GRAVITY) -> NDArray[np.float64]:
+def inverse_dynamics(
+    finger: Finger, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, *, g: float = STANDARD_GRAVITY
+) -> NDArray[np.float64]:
     """Joint torques :math:`\\tau = M\\ddot q + C + G`, shape (n,) [N m]."""
     ddq = as_array(ddq, "ddq", (finger.n_joints,))
     return mass_matrix(finger, q) @ ddq + nonlinear_terms(finger, q, dq, g=g)
 
 
-def forward_dynamics(finger: Finger, q: ArrayLike, dq: ArrayLike, tau: ArrayLike, *,
-                     g: float = STANDARD_GRAVITY) -> NDArray[np.float64]:
+def forward_dynamics(
+    finger: Finger, q: ArrayLike, dq: ArrayLike, tau: ArrayLike, *, g: float = STANDARD_GRAVITY
+) -> NDArray[np.float64]:
     """Joint accelerations :math:`\\ddot q = M^{-1}(\\tau - N)`, shape (n,) [rad/s^2] (eq. 25)."""
     tau = as_array(tau, "tau", (finger.n_joints,))
     M, N = mass_matrix_and_bias(finger, q, dq, g=g)

@@ -25,6 +25,8 @@ from functools import lru_cache
 
 import sympy as sp
 
+from smarthand._validation import SmarthandError
+
 __all__ = ["SymbolicDynamics", "derive_dynamics", "format_equations"]
 
 
@@ -83,8 +85,8 @@ def derive_dynamics(n: int) -> SymbolicDynamics:
     n : int
         Number of links, >= 1.
     """
-    if not isinstance(n, int) or n < 1:
-        raise ValueError(f"`n` must be a positive integer, got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise SmarthandError(f"`n` must be a positive integer, got {n!r}")
     q, dq, ddq = _syms("q", n, real=True), _syms("dq", n, real=True), _syms("ddq", n, real=True)
     L, m, I, r = (_syms(s, n, positive=True) for s in ("L", "m", "I", "r"))  # noqa: E741
     g = sp.Symbol("g", nonnegative=True)
@@ -97,7 +99,15 @@ def derive_dynamics(n: int) -> SymbolicDynamics:
         arm = [*L[:k], r[k]]
         for i in range(k + 1):
             for j in range(k + 1):
-                T += sp.Rational(1, 2) * m[k] * arm[i] * arm[j] * sp.cos(sum(q[j + 1 : i + 1]) - sum(q[i + 1 : j + 1])) * dphi[i] * dphi[j]
+                T += (
+                    sp.Rational(1, 2)
+                    * m[k]
+                    * arm[i]
+                    * arm[j]
+                    * sp.cos(sum(q[j + 1 : i + 1]) - sum(q[i + 1 : j + 1]))
+                    * dphi[i]
+                    * dphi[j]
+                )
         T += sp.Rational(1, 2) * I[k] * dphi[k] ** 2
         V += m[k] * g * sum(arm[j] * sp.sin(sum(q[: j + 1])) for j in range(k + 1))
     lag = T - V
@@ -110,8 +120,7 @@ def derive_dynamics(n: int) -> SymbolicDynamics:
     zero = {s: 0 for s in (*dq, *ddq)}
     G = sp.Matrix(n, 1, lambda i, _: sp.factor_terms(el[i].subs(zero)))
     C = sp.Matrix(n, 1, lambda i, _: sp.factor_terms(sp.expand(el[i] - sum(M[i, j] * ddq[j] for j in range(n)) - G[i])))
-    return SymbolicDynamics(n=n, q=q, dq=dq, ddq=ddq, L=L, m=m, I=I, r=r, g=g, M=M, C=C, G=G,
-                            T=T, V=V)
+    return SymbolicDynamics(n=n, q=q, dq=dq, ddq=ddq, L=L, m=m, I=I, r=r, g=g, M=M, C=C, G=G, T=T, V=V)
 
 
 def format_equations(n: int, *, fmt: str = "text", finger_name: str | None = None) -> str:
@@ -126,7 +135,7 @@ def format_equations(n: int, *, fmt: str = "text", finger_name: str | None = Non
         Used in the heading.
     """
     if fmt not in ("text", "latex"):
-        raise ValueError(f"`fmt` must be one of ['latex', 'text'], got {fmt!r}")
+        raise SmarthandError(f"`fmt` must be one of ['latex', 'text'], got {fmt!r}")
     d = derive_dynamics(n)
     title = f"{finger_name or f'{n}-link finger'}: M(q) q'' + C(q, q') + G(q) = tau"
     if fmt == "latex":
@@ -143,9 +152,14 @@ def format_equations(n: int, *, fmt: str = "text", finger_name: str | None = Non
         lines.append(r"\end{align}")
         lines.append(r"% M is symmetric: M_{ji} = M_{ij}.")
         return "\n".join(lines)
-    lines = [title, "", "Symbols: q_k joint angle [rad], dq_k rate [rad/s], L_k length [m], m_k mass [kg],",
-             "I_k inertia about the centre of mass [kg m^2], r_k centre-of-mass distance from joint k [m],",
-             "g gravity along -y [m/s^2].", ""]
+    lines = [
+        title,
+        "",
+        "Symbols: q_k joint angle [rad], dq_k rate [rad/s], L_k length [m], m_k mass [kg],",
+        "I_k inertia about the centre of mass [kg m^2], r_k centre-of-mass distance from joint k [m],",
+        "g gravity along -y [m/s^2].",
+        "",
+    ]
     lines += [f"M{i + 1}{j + 1} = {sp.sstr(d.M[i, j])}" for i in range(n) for j in range(i, n)]
     lines.append("(M is symmetric: Mji = Mij)")
     lines += [f"C{i + 1} = {sp.sstr(d.C[i])}" for i in range(n)]

@@ -26,8 +26,10 @@ class SingularConfigurationError(SmarthandError):
     """The Jacobian is singular or nearly so, and joint rates are undefined."""
 
 
-def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str) -> NDArray[np.float64]:
     Jt = coupled_jacobian(finger, q)
+    if rhs.shape != q.shape[:-1] + (2,):
+        raise SmarthandError(f"`{name}` must have shape {q.shape[:-1] + (2,)} to match `q`, got {rhs.shape}")
     if Jt.shape[-2] != Jt.shape[-1]:
         raise SmarthandError(
             f"finger {finger.name!r} has {Jt.shape[-1]} independent coordinates; joint rates from fingertip "
@@ -61,7 +63,7 @@ def joint_velocities(finger: Finger, q: ArrayLike, v: ArrayLike) -> NDArray[np.f
         [rad/s], consistent with the coupling.
     """
     q = np.asarray(q, dtype=float)
-    dtheta = _solve(finger, q, np.asarray(v, dtype=float))
+    dtheta = _solve(finger, q, np.asarray(v, dtype=float), "v")
     return dtheta @ finger.coupling_matrix.T
 
 
@@ -83,5 +85,8 @@ def joint_accelerations(finger: Finger, q: ArrayLike, dq: ArrayLike, a: ArrayLik
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
     dJq = (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
-    ddtheta = _solve(finger, q, np.asarray(a, dtype=float) - dJq)
+    a = np.asarray(a, dtype=float)
+    if a.shape != dJq.shape:
+        raise SmarthandError(f"`a` must have shape {dJq.shape} to match `q`, got {a.shape}")
+    ddtheta = _solve(finger, q, a - dJq, "a")
     return ddtheta @ finger.coupling_matrix.T

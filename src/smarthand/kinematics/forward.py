@@ -23,7 +23,9 @@ __all__ = ["forward_kinematics", "link_points", "jacobian", "jacobian_dot", "cou
 def _joints(finger: Finger, q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
     q = np.asarray(q, dtype=float)
     if q.ndim == 0 or q.shape[-1] != finger.n_joints:
-        raise SmarthandError(f"`{name}` must have shape (..., {finger.n_joints}) for finger {finger.name!r}, got {q.shape}")
+        raise SmarthandError(
+            f"`{name}` must have shape (..., {finger.n_joints}) for finger {finger.name!r}, got {q.shape}"
+        )
     return q
 
 

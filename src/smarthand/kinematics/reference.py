@@ -77,8 +77,9 @@ class JointReference:
         return q, dq, joint_accelerations(self.finger, q, dq, a)
 
 
-def joint_reference(finger: Finger, path: CubicTrajectory, *, method: str = "newton", grid: int = 401,
-                    solver: IKSolver | None = None) -> JointReference:
+def joint_reference(
+    finger: Finger, path: CubicTrajectory, *, method: str = "newton", grid: int = 401, solver: IKSolver | None = None
+) -> JointReference:
     """Build the desired joint trajectory of `finger` along `path`.
 
     Parameters
@@ -98,6 +99,8 @@ def joint_reference(finger: Finger, path: CubicTrajectory, *, method: str = "new
     PathOutsideWorkspaceError
         If some point of the path has no solution inside the joint limits.
     """
+    if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
+        raise SmarthandError(f"`grid` must be an integer >= 2 (nodes over [t0, tf]), got {grid!r}")
     solver = make_ik_solver(method, finger) if solver is None else solver
     t = np.linspace(path.t0, path.tf, grid)
     p, v, a = path.evaluate(t)

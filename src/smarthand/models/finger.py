@@ -86,7 +86,9 @@ class Finger:
             for i, v in enumerate(getattr(self, attr)):
                 if v <= 0:
                     raise SmarthandError(f"`{attr}[{i}]` must be > 0 [{unit}], got {v}")
-        com = tuple(0.5 * L for L in lengths) if self.com is None else _vector(self.com, "com", n, each=" (one per link)")
+        com = (
+            tuple(0.5 * L for L in lengths) if self.com is None else _vector(self.com, "com", n, each=" (one per link)")
+        )
         for i, (c, L) in enumerate(zip(com, lengths)):
             if not 0.0 <= c <= L:
                 raise SmarthandError(f"`com[{i}]` must lie in [0, lengths[{i}]] = [0, {L}] m, got {c}")
@@ -95,7 +97,9 @@ class Finger:
         try:
             pairs = list(self.joint_limits)
         except TypeError:
-            raise SmarthandError(f"`joint_limits` must be a sequence of (lower, upper) pairs, got {self.joint_limits!r}") from None
+            raise SmarthandError(
+                f"`joint_limits` must be a sequence of (lower, upper) pairs, got {self.joint_limits!r}"
+            ) from None
         limits = tuple(tuple(_vector(pair, f"joint_limits[{i}]", 2)) for i, pair in enumerate(pairs))
         if len(limits) != n:
             raise SmarthandError(f"`joint_limits` must have {n} (lower, upper) pairs, got {len(limits)}")

@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
-from smarthand.models.scenario import default_scenario
 from smarthand.models.finger import Finger
+from smarthand.models.scenario import default_scenario
 
 __all__ = ["paper_thumb", "paper_index"]
 

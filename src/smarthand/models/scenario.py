@@ -189,7 +189,9 @@ def load_scenario(path: str | Path) -> Scenario:
     except OSError as exc:
         raise ScenarioError([f"cannot read scenario file {str(path)!r}: {exc.strerror}"]) from None
     except UnicodeDecodeError as exc:
-        raise ScenarioError([f"scenario file {str(path)!r} is not UTF-8 text: {exc.reason} at byte {exc.start}"]) from None
+        raise ScenarioError(
+            [f"scenario file {str(path)!r} is not UTF-8 text: {exc.reason} at byte {exc.start}"]
+        ) from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
@@ -251,7 +253,10 @@ class _Checker:
         rows = value if isinstance(value, list) and all(isinstance(r, list) for r in value) else None
         if rows is None or len(rows) != shape[0] or any(len(r) != shape[1] for r in rows):
             got = f"{len(rows)} rows" if rows is not None else repr(value)[:60]
-            self.fail(where, f"must be a {shape[0]}x{shape[1]} matrix (list of {shape[0]} rows of {shape[1]} numbers), got {got}")
+            self.fail(
+                where,
+                f"must be a {shape[0]}x{shape[1]} matrix (list of {shape[0]} rows of {shape[1]} numbers), got {got}",
+            )
             return np.full(shape, np.nan)
         return np.array([[self.number(v, f"{where}[{i}][{j}]") for j, v in enumerate(r)] for i, r in enumerate(rows)])
 
@@ -270,7 +275,9 @@ def _definiteness(M: NDArray[np.float64]) -> float:
     return float(np.linalg.eigvalsh(0.5 * (M + M.T))[0])
 
 
-def _check_weight(ck: _Checker, M: NDArray[np.float64], where: str, *, definite: bool, allow_indefinite: bool = False) -> None:
+def _check_weight(
+    ck: _Checker, M: NDArray[np.float64], where: str, *, definite: bool, allow_indefinite: bool = False
+) -> None:
     if not np.all(np.isfinite(M)):
         return
     asym = float(np.max(np.abs(M - M.T)))
@@ -347,7 +354,11 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         base_xy = ck.vector(f["base"], f"{where}.base", 2)
         coupling = None
         if "coupling" in f:
-            k = len(f["coupling"][0]) if isinstance(f["coupling"], list) and f["coupling"] and isinstance(f["coupling"][0], list) else 0
+            k = (
+                len(f["coupling"][0])
+                if isinstance(f["coupling"], list) and f["coupling"] and isinstance(f["coupling"][0], list)
+                else 0
+            )
             S = ck.matrix(f["coupling"], f"{where}.coupling", (n, max(k, 1)))
             coupling = tuple(map(tuple, S))
         q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
@@ -356,12 +367,25 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         if not isinstance(ik, str):
             ck.fail(f"{where}.ik", f"must be the name of an inverse-kinematics method, got {ik!r}")
         tr = f["trajectory"]
-        path = PathSpec(*(ck.vector(tr[k], f"{where}.trajectory.{k}", 2) for k in ("start", "end", "start_velocity", "end_velocity")))
+        path = PathSpec(
+            *(
+                ck.vector(tr[k], f"{where}.trajectory.{k}", 2)
+                for k in ("start", "end", "start_velocity", "end_velocity")
+            )
+        )
         finger = None
         if not any(e.startswith(where + ".") for e in ck.errors):
             try:
-                finger = Finger(name=name, lengths=lengths, masses=masses, inertias=inertias, com=com,
-                                joint_limits=tuple(limits), base=base_xy, coupling=coupling)
+                finger = Finger(
+                    name=name,
+                    lengths=lengths,
+                    masses=masses,
+                    inertias=inertias,
+                    com=com,
+                    joint_limits=tuple(limits),
+                    base=base_xy,
+                    coupling=coupling,
+                )
             except SmarthandError as exc:
                 ck.fail(where, str(exc))
         if finger is not None:
@@ -396,7 +420,7 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     ik_raw = raw["ik"]
     hybrid_ik = ik_raw["hybrid"]
     if not isinstance(hybrid_ik, str):
-        ck.fail("ik.hybrid", f"must be the name of an inverse-kinematics method or \"none\", got {hybrid_ik!r}")
+        ck.fail("ik.hybrid", f'must be the name of an inverse-kinematics method or "none", got {hybrid_ik!r}')
     ik_options: dict[str, dict[str, Any]] = {}
     for method, opts in ik_raw.items():
         if method == "hybrid":
@@ -418,6 +442,20 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
 
     if ck.errors:
         raise ScenarioError(ck.errors)
-    return Scenario(t0=t0, tf=tf, dt_out=dt_out, gravity=gravity, rtol=rtol, atol=atol, fingers=fingers, pid=pid,
-                    lqr=lqr, allow_indefinite_q=allow, hybrid_ik=hybrid_ik, ik_options=ik_options,
-                    object_side=side, object_center=center, raw=raw)
+    return Scenario(
+        t0=t0,
+        tf=tf,
+        dt_out=dt_out,
+        gravity=gravity,
+        rtol=rtol,
+        atol=atol,
+        fingers=fingers,
+        pid=pid,
+        lqr=lqr,
+        allow_indefinite_q=allow,
+        hybrid_ik=hybrid_ik,
+        ik_options=ik_options,
+        object_side=side,
+        object_center=center,
+        raw=raw,
+    )

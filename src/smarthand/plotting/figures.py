@@ -23,7 +23,9 @@ __all__ = ["plot_workspace", "plot_tracking", "workspace_overlap"]
 _COLORS = {"thumb": "#e377c2", "index": "#2ca02c"}  # the paper's pink and green
 
 
-def workspace_overlap(a: Finger, b: Finger, *, resolution: int = 400) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+def workspace_overlap(
+    a: Finger, b: Finger, *, resolution: int = 400
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Where two workspaces overlap, on a grid over both.
 
     Returns
@@ -44,8 +46,14 @@ def workspace_overlap(a: Finger, b: Finger, *, resolution: int = 400) -> tuple[n
     return xs, ys, inside, float(inside.sum() * (xs[1] - xs[0]) * (ys[1] - ys[0]))
 
 
-def plot_workspace(fingers: Mapping[str, Finger], *, object_center=None, object_side: float = 0.010,
-                   paths: Mapping[str, np.ndarray] | None = None, ax: Axes | None = None) -> Figure:
+def plot_workspace(
+    fingers: Mapping[str, Finger],
+    *,
+    object_center=None,
+    object_side: float = 0.010,
+    paths: Mapping[str, np.ndarray] | None = None,
+    ax: Axes | None = None,
+) -> Figure:
     """Figure 4: the joint-limited workspace of each fingertip, their overlap and the square object.
 
     Parameters
@@ -66,8 +74,9 @@ def plot_workspace(fingers: Mapping[str, Finger], *, object_center=None, object_
     for name, f in fingers.items():
         color = _COLORS.get(name, None)
         boundary = workspace_boundary(f)
-        ax.add_patch(Polygon(boundary, closed=True, facecolor=color, alpha=0.35, edgecolor=color,
-                             label=f"{name} workspace"))
+        ax.add_patch(
+            Polygon(boundary, closed=True, facecolor=color, alpha=0.35, edgecolor=color, label=f"{name} workspace")
+        )
         ax.update_datalim(boundary)
         ax.plot(*f.base, "k^", ms=6)
         if paths and name in paths:
@@ -83,8 +92,16 @@ def plot_workspace(fingers: Mapping[str, Finger], *, object_center=None, object_
             ax.add_patch(Rectangle((0, 0), 0, 0, color="0.35", alpha=0.7, label=f"overlap ({area * 1e4:.2f} cm$^2$)"))
     if object_center is not None:
         c = np.asarray(object_center, dtype=float)
-        ax.add_patch(Rectangle(c - object_side / 2, object_side, object_side, facecolor="#1f77b4", alpha=0.8,
-                               label=f"object ({object_side * 1000:.0f} mm square)"))
+        ax.add_patch(
+            Rectangle(
+                c - object_side / 2,
+                object_side,
+                object_side,
+                facecolor="#1f77b4",
+                alpha=0.8,
+                label=f"object ({object_side * 1000:.0f} mm square)",
+            )
+        )
     if paths:
         ax.plot([], [], "k-o", ms=3, label="desired fingertip path (o start, x end)")
     ax.set_aspect("equal")

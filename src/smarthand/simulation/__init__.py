@@ -10,4 +10,12 @@ from smarthand.simulation.closed_loop import (
     simulate_scenario,
 )
 
-__all__ = ["SimulationDivergedError", "SimulationResult", "check_reachability", "scenario_ik_solver", "scenario_reference", "simulate", "simulate_scenario"]
+__all__ = [
+    "SimulationDivergedError",
+    "SimulationResult",
+    "check_reachability",
+    "scenario_ik_solver",
+    "scenario_reference",
+    "simulate",
+    "simulate_scenario",
+]

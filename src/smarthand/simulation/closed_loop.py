@@ -18,8 +18,8 @@ from scipy.integrate import solve_ivp
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.controllers import Controller, make_controller
 from smarthand.dynamics.numeric import forward_dynamics
-from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
 from smarthand.kinematics.ik.base import IK_METHODS, IKSolver, make_ik_solver
+from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
 from smarthand.kinematics.workspace import unreachable_targets
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario, ScenarioError
@@ -44,8 +44,9 @@ class SimulationDivergedError(SmarthandError):
     """The closed loop produced a non-finite state or a runaway torque."""
 
 
-def _check_health(t: float, q: NDArray[np.float64], dq: NDArray[np.float64], tau: NDArray[np.float64],
-                  limit: float) -> None:
+def _check_health(
+    t: float, q: NDArray[np.float64], dq: NDArray[np.float64], tau: NDArray[np.float64], limit: float
+) -> None:
     for name, arr, unit in (("q", q, "rad"), ("dq", dq, "rad/s"), ("tau", tau, "N m")):
         bad = ~np.isfinite(arr) | ((np.abs(arr) > limit) if name == "tau" else False)
         if np.any(bad):
@@ -106,10 +107,23 @@ class SimulationResult:
         return self.dq_des - self.dq
 
 
-def simulate(finger: Finger, controller: Controller, reference: JointReference, *, t0: float, tf: float,
-             q0, dq0, g: float, dt_out: float = 0.01, rtol: float = 1e-10, atol: float = 1e-12,
-             method: str = "DOP853", finger_name: str | None = None,
-             max_torque: float = RUNAWAY_TORQUE) -> SimulationResult:
+def simulate(
+    finger: Finger,
+    controller: Controller,
+    reference: JointReference,
+    *,
+    t0: float,
+    tf: float,
+    q0,
+    dq0,
+    g: float,
+    dt_out: float = 0.01,
+    rtol: float = 1e-10,
+    atol: float = 1e-12,
+    method: str = "DOP853",
+    finger_name: str | None = None,
+    max_torque: float = RUNAWAY_TORQUE,
+) -> SimulationResult:
     """Simulate the closed loop from ``(q0, dq0)`` over ``[t0, tf]``.
 
     Parameters
@@ -174,10 +188,22 @@ def simulate(finger: Finger, controller: Controller, reference: JointReference, 
     Y = sol.y.T
     q, dq, z = Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n :]
     q_des, dq_des, ddq_des = reference(t_out)
-    tau = np.array([controller.torque(t, q[i], dq[i], (q_des[i], dq_des[i], ddq_des[i]), z[i]) for i, t in enumerate(t_out)])
-    return SimulationResult(finger=finger_name or finger.name, controller=controller.name, t=t_out, q_des=q_des,
-                            dq_des=dq_des, q=q, dq=dq, tau=tau.reshape(len(t_out), n), success=bool(sol.success),
-                            message=str(sol.message), nfev=int(sol.nfev))
+    tau = np.array(
+        [controller.torque(t, q[i], dq[i], (q_des[i], dq_des[i], ddq_des[i]), z[i]) for i, t in enumerate(t_out)]
+    )
+    return SimulationResult(
+        finger=finger_name or finger.name,
+        controller=controller.name,
+        t=t_out,
+        q_des=q_des,
+        dq_des=dq_des,
+        q=q,
+        dq=dq,
+        tau=tau.reshape(len(t_out), n),
+        success=bool(sol.success),
+        message=str(sol.message),
+        nfev=int(sol.nfev),
+    )
 
 
 def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
@@ -213,7 +239,9 @@ def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
                     f"of finger {name!r} (distance {dist:.4g} m from its base, reach {f.reach:.4g} m)"
                 )
         if ends_ok:
-            path = cubic_trajectory(scenario.t0, spec.start, spec.start_velocity, scenario.tf, spec.end, spec.end_velocity)
+            path = cubic_trajectory(
+                scenario.t0, spec.start, spec.start_velocity, scenario.tf, spec.end, spec.end_velocity
+            )
             t = np.linspace(scenario.t0, scenario.tf, samples)
             p = path.evaluate(t)[0]
             bad = np.flatnonzero(unreachable_targets(f, p))
@@ -274,9 +302,15 @@ def scenario_reference(scenario: Scenario, finger_name: str, *, ik: str | None =
         raise ScenarioError([f"fingers.{finger_name}.trajectory: {exc}"]) from None
 
 
-def simulate_scenario(scenario: Scenario, finger_name: str, controller_name: str, *,
-                      reference: JointReference | None = None, ik: str | None = None,
-                      dt_out: float | None = None) -> SimulationResult:
+def simulate_scenario(
+    scenario: Scenario,
+    finger_name: str,
+    controller_name: str,
+    *,
+    reference: JointReference | None = None,
+    ik: str | None = None,
+    dt_out: float | None = None,
+) -> SimulationResult:
     """Run one finger of `scenario` under a registered controller.
 
     Parameters
@@ -296,6 +330,17 @@ def simulate_scenario(scenario: Scenario, finger_name: str, controller_name: str
     controller = make_controller(controller_name, scenario, finger_name)
     setup = scenario.fingers[finger_name]
     ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
-    return simulate(setup.finger, controller, ref, t0=scenario.t0, tf=scenario.tf, q0=setup.initial_q,
-                    dq0=setup.initial_dq, g=scenario.gravity, dt_out=dt_out or scenario.dt_out,
-                    rtol=scenario.rtol, atol=scenario.atol, finger_name=finger_name)
+    return simulate(
+        setup.finger,
+        controller,
+        ref,
+        t0=scenario.t0,
+        tf=scenario.tf,
+        q0=setup.initial_q,
+        dq0=setup.initial_dq,
+        g=scenario.gravity,
+        dt_out=dt_out or scenario.dt_out,
+        rtol=scenario.rtol,
+        atol=scenario.atol,
+        finger_name=finger_name,
+    )

@@ -12,7 +12,9 @@ from smarthand._validation import SmarthandError, as_array
 __all__ = ["CubicTrajectory", "cubic_coefficients", "cubic_trajectory"]
 
 
-def cubic_coefficients(t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike) -> NDArray[np.float64]:
+def cubic_coefficients(
+    t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike
+) -> NDArray[np.float64]:
     r"""Coefficients :math:`A = T^{-1} P` of the cubic through the boundary conditions (eqs. 4-7).
 
     Parameters
@@ -28,12 +30,18 @@ def cubic_coefficients(t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: A
     A : ndarray, shape (4, d)
         ``A[k]`` multiplies :math:`t^k` (eq. 1).
     """
-    t0, tf = float(t0), float(tf)
+    try:
+        t0, tf = float(t0), float(tf)
+    except (TypeError, ValueError):
+        raise SmarthandError(f"`t0` and `tf` must be numbers [s], got {t0!r} and {tf!r}") from None
     if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
         raise SmarthandError(f"`tf` must be a finite time greater than `t0` = {t0}, got {tf}")
-    p0 = np.atleast_1d(as_array(p0, "p0"))
+    p0 = as_array(np.atleast_1d(as_array(p0, "p0")), "p0", (None,))
     d = p0.shape[0]
-    P = np.vstack([p0] + [np.atleast_1d(as_array(v, name, (d,))) for v, name in ((v0, "v0"), (pf, "pf"), (vf, "vf"))])
+    P = np.vstack(
+        [p0]
+        + [as_array(np.atleast_1d(as_array(v, name)), name, (d,)) for v, name in ((v0, "v0"), (pf, "pf"), (vf, "vf"))]
+    )
     T = np.array(
         [
             [1.0, t0, t0**2, t0**3],
@@ -77,6 +85,8 @@ class CubicTrajectory:
         return p, v, a
 
 
-def cubic_trajectory(t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike) -> CubicTrajectory:
+def cubic_trajectory(
+    t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike
+) -> CubicTrajectory:
     """The cubic trajectory through ``(t0, p0, v0)`` and ``(tf, pf, vf)`` (eqs. 1-7)."""
     return CubicTrajectory(cubic_coefficients(t0, p0, v0, tf, pf, vf), float(t0), float(tf))

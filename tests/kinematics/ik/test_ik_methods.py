@@ -23,8 +23,9 @@ from smarthand.kinematics import (
 )
 from smarthand.kinematics.ik.base import POSITION_TOLERANCE, make_result
 
-#: Fingertip positions after FK(IK(p)) match p to 1e-15 m (positions are ~0.1 m, rounding ~1e-17 m).
-P_ATOL = 1e-15
+#: Fingertip positions after FK(IK(p)) match p to 1e-14 m: positions are ~0.1 m (1 ulp ~ 1.4e-17 m), and a
+#: Newton solution found one turn away and shifted back by 2 pi carries ~1e-15 rad of round-off.
+P_ATOL = 1e-14
 
 
 def _q_tol(f, q):
@@ -300,7 +301,7 @@ def test_analytic_refuses_a_coupled_two_link_finger():
 @pytest.mark.parametrize(
     ("targets", "match"),
     [
-        ([0.1, 0.2, 0.3], r"`targets` must have shape \(n, 2\), got \(1, 3\)"),
+        ([0.1, 0.2, 0.3], r"`targets` must have shape \(n, 2\), got \(3,\)"),
         (np.zeros((2, 3)), r"`targets` must have shape \(n, 2\), got \(2, 3\)"),
         ([0.04, np.nan], r"`targets` must be finite, got nan"),
         ([[0.04, 0.04], [np.inf, 0.0]], r"`targets` must be finite, got inf"),

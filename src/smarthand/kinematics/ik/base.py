@@ -54,15 +54,25 @@ class IKResult:
     message: str
 
 
-def make_result(finger: Finger, targets: NDArray[np.float64], q: NDArray[np.float64], method: str, tolerance: float) -> IKResult:
+def make_result(
+    finger: Finger, targets: NDArray[np.float64], q: NDArray[np.float64], method: str, tolerance: float
+) -> IKResult:
     """Build an `IKResult`, measuring errors and limits independently of the method."""
     err = np.linalg.norm(forward_kinematics(finger, q) - targets, axis=-1)
     inside = finger.within_limits(q)
     ok = inside & (err <= tolerance)
     n_bad = int(np.count_nonzero(~ok))
     msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
-    return IKResult(q=q, position_error=err, within_limits=inside, reachable=ok, tolerance=tolerance,
-                    method=method, success=n_bad == 0, message=msg)
+    return IKResult(
+        q=q,
+        position_error=err,
+        within_limits=inside,
+        reachable=ok,
+        tolerance=tolerance,
+        method=method,
+        success=n_bad == 0,
+        message=msg,
+    )
 
 
 class IKSolver(Protocol):
@@ -101,8 +111,9 @@ def make_ik_solver(method: str, finger: Finger, **options) -> IKSolver:
     return IK_METHODS[method](finger, **options)
 
 
-def inverse_kinematics(finger: Finger, targets: ArrayLike, *, method: str = "newton",
-                       initial: ArrayLike | None = None, **options) -> IKResult:
+def inverse_kinematics(
+    finger: Finger, targets: ArrayLike, *, method: str = "newton", initial: ArrayLike | None = None, **options
+) -> IKResult:
     """Joint angles that place the fingertip at each target (eqs. 10-11, 18-19).
 
     Parameters
@@ -121,7 +132,12 @@ def inverse_kinematics(finger: Finger, targets: ArrayLike, *, method: str = "new
     -------
     IKResult
     """
-    p = np.asarray(targets, dtype=float)
-    p = as_array(p.reshape(1, -1) if p.ndim == 1 else p, "targets", (None, 2))
-    q0 = None if initial is None else as_array(np.asarray(initial, dtype=float).reshape(len(p), -1), "initial", (len(p), finger.n_joints))
+    p = as_array(targets, "targets")
+    if p.shape == (2,):
+        p = p[None]
+    p = as_array(p, "targets", (None, 2))
+    q0 = None
+    if initial is not None:
+        q0 = as_array(initial, "initial")
+        q0 = as_array(q0[None] if q0.ndim == 1 else q0, "initial", (len(p), finger.n_joints))
     return make_ik_solver(method, finger, **options).solve(p, initial=q0)

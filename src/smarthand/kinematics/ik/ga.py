@@ -47,9 +47,17 @@ class GeneticIK:
 
     name = "ga"
 
-    def __init__(self, finger: Finger, *, rng: np.random.Generator | int | None = 0, popsize: int = 20,
-                 maxiter: int = 400, tol: float = 1e-12, polish: bool = False,
-                 tolerance: float = POSITION_TOLERANCE):
+    def __init__(
+        self,
+        finger: Finger,
+        *,
+        rng: np.random.Generator | int | None = 0,
+        popsize: int = 20,
+        maxiter: int = 400,
+        tol: float = 1e-12,
+        polish: bool = False,
+        tolerance: float = POSITION_TOLERANCE,
+    ):
         self.finger = finger
         self.rng = rng
         self.popsize = popsize
@@ -73,9 +81,18 @@ class GeneticIK:
                 d = forward_kinematics(f, (S @ np.atleast_2d(theta.T).T).T) - target
                 return 1e6 * np.sum(d * d, axis=-1)
 
-            res = differential_evolution(cost, bounds, rng=np.random.default_rng(seed), popsize=self.popsize,
-                                         maxiter=self.maxiter, tol=self.tol, atol=1e-24, polish=self.polish,
-                                         vectorized=True, updating="deferred")
+            res = differential_evolution(
+                cost,
+                bounds,
+                rng=np.random.default_rng(seed),
+                popsize=self.popsize,
+                maxiter=self.maxiter,
+                tol=self.tol,
+                atol=1e-24,
+                polish=self.polish,
+                vectorized=True,
+                updating="deferred",
+            )
             q[i] = S @ res.x
             self.last_messages.append(str(res.message))
         return make_result(f, targets, q, self.name, self.tolerance)

@@ -21,8 +21,14 @@ from smarthand.models.finger import Finger
 __all__ = ["NewtonIK", "newton_solve"]
 
 
-def newton_solve(finger: Finger, targets: NDArray[np.float64], theta0: NDArray[np.float64], *,
-                 max_iterations: int = 50, damping: float = 1e-14) -> NDArray[np.float64]:
+def newton_solve(
+    finger: Finger,
+    targets: NDArray[np.float64],
+    theta0: NDArray[np.float64],
+    *,
+    max_iterations: int = 50,
+    damping: float = 1e-14,
+) -> NDArray[np.float64]:
     """Damped Newton iterations from `theta0`, shape (m, k), for `targets`, shape (m, 2).
 
     Returns the independent coordinates, shape (m, k), after convergence
@@ -55,8 +61,9 @@ class NewtonIK:
 
     name = "newton"
 
-    def __init__(self, finger: Finger, *, tolerance: float = POSITION_TOLERANCE, grid: int = 5,
-                 max_iterations: int = 50):
+    def __init__(
+        self, finger: Finger, *, tolerance: float = POSITION_TOLERANCE, grid: int = 5, max_iterations: int = 50
+    ):
         self.finger = finger
         self.tolerance = tolerance
         self.grid = grid
@@ -75,7 +82,7 @@ class NewtonIK:
         m = len(targets)
         best_q = None
         if initial is not None:
-            best_q = newton_solve(f, targets, initial @ pinv.T, max_iterations=self.max_iterations) @ S.T
+            best_q = self._wrapped(newton_solve(f, targets, initial @ pinv.T, max_iterations=self.max_iterations) @ S.T)
             done = self._ok(targets, best_q)
         else:
             done = np.zeros(m, dtype=bool)
@@ -85,7 +92,8 @@ class NewtonIK:
             for th0 in starts:
                 if len(todo) == 0:
                     break
-                q = newton_solve(f, targets[todo], np.tile(th0, (len(todo), 1)), max_iterations=self.max_iterations) @ S.T
+                theta = newton_solve(f, targets[todo], np.tile(th0, (len(todo), 1)), max_iterations=self.max_iterations)
+                q = self._wrapped(theta @ S.T)
                 if best_q is None:
                     best_q = np.zeros((m, f.n_joints))
                     best_q[todo] = q
@@ -93,6 +101,18 @@ class NewtonIK:
                 best_q[todo[ok]] = q[ok]
                 todo = todo[~ok]
         return make_result(f, targets, best_q, self.name, self.tolerance)
+
+    def _wrapped(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Shift each joint that is its own independent coordinate by whole turns towards its limits' centre."""
+        S = self.finger.coupling_matrix
+        lim = self.finger.limits_array
+        q = q.copy()
+        for i, row in enumerate(S):
+            nz = np.flatnonzero(row)
+            own = len(nz) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
+            if own:  # FK is 2 pi periodic in this joint alone
+                q[:, i] -= 2 * np.pi * np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))  # exact when no turn
+        return q
 
     def _ok(self, targets: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_]:
         err = np.linalg.norm(forward_kinematics(self.finger, q) - targets, axis=-1)
