@@ -200,10 +200,14 @@ def test_random_two_link_fingers_analytic_and_newton(f, s1, s2):
     (lo1, hi1), (lo2, _) = f.joint_limits
     q = np.array([[lo1 + s1 * (hi1 - lo1), lo2 * s2]])
     p = forward_kinematics(f, q)
+    # eq. 10's arccos argument (r^2 - L1^2 - L2^2) / (2 L1 L2) loses digits by cancellation when the links
+    # differ much, and arccos amplifies them by 1 / |sin q2|: the closed form's condition number is ~cond.
+    L1, L2 = f.lengths
+    cond = max(1.0, (L1 + L2) ** 2 / (2 * L1 * L2 * abs(np.sin(q[0, 1]))))
     for method in ("analytic", "newton"):
         res = inverse_kinematics(f, p, method=method)
         assert res.success, method
-        assert res.position_error[0] <= 1e-15 * (f.reach + np.abs(f.base).max()) * 8
+        assert res.position_error[0] <= 1e-15 * (f.reach + np.abs(f.base).max()) * 8 * cond
     qa = inverse_kinematics(f, p, method="analytic").q
     assert np.all(np.abs(qa - q) <= 1e-11 * (f.reach + np.abs(f.base).max()) / min(f.lengths) + _q_tol(f, q))
 
