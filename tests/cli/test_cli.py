@@ -145,6 +145,10 @@ def test_simulate_csv(tmp_path, capsys):
     data = np.array([[float(v) for v in r.split(",")] for r in rows])
     np.testing.assert_allclose(data[:, 0], np.arange(21) * 0.1, atol=1e-12)
     np.testing.assert_array_equal(data[:, 10:13], data[:, 1:4] - data[:, 4:7])  # e = q_des - q, bit for bit
+    meta = json.loads((tmp_path / "run.csv.json").read_text())  # what produced it, beside it
+    assert meta["success"] and meta["smarthand_version"] and meta["scenario"]["simulation"]["tf"] == 2.0
+    assert meta["arguments"]["controller"] == "lqr" and set(meta["dependencies"]) >= {"numpy", "scipy"}
+    assert len(meta["metrics"]["rms_error_rad"]) == 3
 
 
 def test_simulate_bad_dt_out(tmp_path, capsys):

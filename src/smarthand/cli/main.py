@@ -56,14 +56,18 @@ def _scenario(path: str | None) -> Scenario:
     return scenario
 
 
-def _provenance(scenario: Scenario) -> dict:
+def _provenance(scenario: Scenario, args: argparse.Namespace) -> dict:
+    """What produced an output: the command's arguments, seeds, versions and the full scenario."""
     deps = {}
-    for dist in ("numpy", "scipy", "sympy", "matplotlib"):
+    for dist in ("numpy", "scipy", "sympy", "matplotlib", "tqdm"):
         try:
             deps[dist] = version(dist)
         except PackageNotFoundError:
             deps[dist] = None
+    seeds = {f"ik.{m}.seed": o["seed"] for m, o in scenario.ik_options.items() if "seed" in o}
     return {
+        "arguments": {k: v for k, v in vars(args).items() if k != "func"},
+        "seeds": seeds,
         "smarthand_version": smarthand.__version__,
         "python": platform.python_version(),
         "platform": platform.platform(),
@@ -157,7 +161,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             "runs": {k: m.as_dict() for k, m in study.metrics.items()},
             "checks": study.checks,
             "warnings": study.warnings,
-            **_provenance(scenario),
+            **_provenance(scenario, args),
         }
         atomic_file(tmp / "metrics.json", json_text(payload))
         atomic_file(tmp / "metrics.md", _metrics_markdown(study, scenario))
@@ -177,8 +181,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.dt_out is not None and not (np.isfinite(args.dt_out) and 0 < args.dt_out <= scenario.tf - scenario.t0):
         raise SmarthandError(f"--dt-out must be in (0, {scenario.tf - scenario.t0:g}] s, got {args.dt_out}")
     res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
-    atomic_file(Path(args.out), csv_text(res), force=args.force)
     m = tracking_metrics(res.t, res.e, res.tau).as_dict()
+    _write_with_sidecar(Path(args.out), csv_text(res), {"metrics": m, "success": res.success, "message": res.message},
+                        scenario, args)
     print(
         f"{args.controller}/{args.finger}: {len(res.t)} samples to {args.out}; "
         f"RMS error {', '.join(f'{v:.4g}' for v in m['rms_error_rad'])} rad"
@@ -252,7 +257,8 @@ def cmd_ik(args: argparse.Namespace) -> int:
     lines = [",".join(cols)]
     for p, q, err, ok in zip(targets, res.q, res.position_error, res.reachable):
         lines.append(",".join([f"{v:.17g}" for v in (*p, *q, err)] + ["true" if ok else "false"]))
-    atomic_file(Path(args.out), "\n".join(lines) + "\n", force=args.force)
+    _write_with_sidecar(Path(args.out), "\n".join(lines) + "\n", {"success": res.success, "message": res.message},
+                        scenario, args)
     n_bad = int(np.count_nonzero(~res.reachable))
     print(
         f"{args.method} inverse kinematics of {len(targets)} targets for {args.finger!r} to {args.out}: "
@@ -344,11 +350,22 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
     if args.out:
         atomic_file(
             Path(args.out),
-            json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **_provenance(scenario)}),
+            json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **_provenance(scenario, args)}),
             force=args.force,
         )
         print(f"wrote {args.out}")
     return 0
+
+
+def _write_with_sidecar(out: Path, text: str, summary: dict, scenario: Scenario, args: argparse.Namespace) -> None:
+    """Write `out` and, beside it, ``<out>.json`` recording what produced it."""
+    meta = out.with_name(out.name + ".json")
+    if not args.force:
+        for path in (out, meta):
+            if path.exists():
+                raise SmarthandError(f"output file {str(path)!r} already exists; pass --force to replace it")
+    atomic_file(out, text)
+    atomic_file(meta, json_text({**summary, **_provenance(scenario, args)}))
 
 
 def _check_finger(scenario: Scenario, finger: str) -> None:

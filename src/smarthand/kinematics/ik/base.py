@@ -55,14 +55,24 @@ class IKResult:
 
 
 def make_result(
-    finger: Finger, targets: NDArray[np.float64], q: NDArray[np.float64], method: str, tolerance: float
+    finger: Finger,
+    targets: NDArray[np.float64],
+    q: NDArray[np.float64],
+    method: str,
+    tolerance: float,
+    *,
+    note: str = "",
 ) -> IKResult:
-    """Build an `IKResult`, measuring errors and limits independently of the method."""
+    """Build an `IKResult`, measuring errors and limits independently of the method.
+
+    `note`, if given, is appended to the message (e.g. a solver's convergence failures).
+    """
     err = np.linalg.norm(forward_kinematics(finger, q) - targets, axis=-1)
     inside = finger.within_limits(q)
     ok = inside & (err <= tolerance)
     n_bad = int(np.count_nonzero(~ok))
     msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
+    msg = f"{msg}; {note}" if note else msg
     return IKResult(
         q=q,
         position_error=err,

@@ -65,7 +65,6 @@ class GeneticIK:
         self.tol = tol
         self.polish = polish
         self.tolerance = tolerance
-        self.last_messages: list[str] = []
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
         f = self.finger
@@ -73,7 +72,7 @@ class GeneticIK:
         bounds = list(map(tuple, f.independent_limits))
         seeds = np.random.SeedSequence(int(np.random.default_rng(self.rng).integers(2**63))).spawn(len(targets))
         q = np.empty((len(targets), f.n_joints))
-        self.last_messages = []
+        failures = []
         for i, (target, seed) in enumerate(zip(targets, seeds)):
 
             def cost(theta: NDArray[np.float64], target=target) -> NDArray[np.float64]:
@@ -94,5 +93,10 @@ class GeneticIK:
                 updating="deferred",
             )
             q[i] = S @ res.x
-            self.last_messages.append(str(res.message))
-        return make_result(f, targets, q, self.name, self.tolerance)
+            if not res.success:
+                failures.append(i)
+                reason = str(res.message)
+        note = ""
+        if failures:
+            note = f"differential evolution did not converge for {len(failures)} target(s) (first: #{failures[0]}): {reason}"
+        return make_result(f, targets, q, self.name, self.tolerance, note=note)
