@@ -178,12 +178,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     scenario = _scenario(args.config)
     _check_finger(scenario, args.finger)
+    _refuse_existing(args, Path(args.out), _sidecar(Path(args.out)))
     if args.dt_out is not None and not (np.isfinite(args.dt_out) and 0 < args.dt_out <= scenario.tf - scenario.t0):
         raise SmarthandError(f"--dt-out must be in (0, {scenario.tf - scenario.t0:g}] s, got {args.dt_out}")
     res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
     m = tracking_metrics(res.t, res.e, res.tau).as_dict()
-    _write_with_sidecar(Path(args.out), csv_text(res), {"metrics": m, "success": res.success, "message": res.message},
-                        scenario, args)
+    _write_with_sidecar(
+        Path(args.out), csv_text(res), {"metrics": m, "success": res.success, "message": res.message}, scenario, args
+    )
     print(
         f"{args.controller}/{args.finger}: {len(res.t)} samples to {args.out}; "
         f"RMS error {', '.join(f'{v:.4g}' for v in m['rms_error_rad'])} rad"
@@ -250,6 +252,7 @@ def _ik_solver(scenario: Scenario, finger: str, method: str, model: str | None):
 def cmd_ik(args: argparse.Namespace) -> int:
     scenario = _scenario(args.config)
     _check_finger(scenario, args.finger)
+    _refuse_existing(args, Path(args.out), _sidecar(Path(args.out)))
     targets = _read_targets(args.targets)
     res = _ik_solver(scenario, args.finger, args.method, args.model).solve(targets)
     n = res.q.shape[1]
@@ -257,8 +260,9 @@ def cmd_ik(args: argparse.Namespace) -> int:
     lines = [",".join(cols)]
     for p, q, err, ok in zip(targets, res.q, res.position_error, res.reachable):
         lines.append(",".join([f"{v:.17g}" for v in (*p, *q, err)] + ["true" if ok else "false"]))
-    _write_with_sidecar(Path(args.out), "\n".join(lines) + "\n", {"success": res.success, "message": res.message},
-                        scenario, args)
+    _write_with_sidecar(
+        Path(args.out), "\n".join(lines) + "\n", {"success": res.success, "message": res.message}, scenario, args
+    )
     n_bad = int(np.count_nonzero(~res.reachable))
     print(
         f"{args.method} inverse kinematics of {len(targets)} targets for {args.finger!r} to {args.out}: "
@@ -283,8 +287,7 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
     opts = dict(scenario.ik_options.get("anfis", {}))
     seed = opts.pop("seed", 0)
     out = Path(args.out or f"anfis-{args.finger}.npz")
-    if out.exists() and not args.force:
-        raise SmarthandError(f"output file {str(out)!r} already exists; pass --force to replace it")
+    _refuse_existing(args, out)
     total = finger.n_independent * int(opts.get("epochs", 50))
     start = time.perf_counter()
     with tqdm(total=total, desc=f"training ANFIS ({args.finger})", unit="epoch", file=sys.stderr) as bar:
@@ -319,6 +322,8 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
     scenario = _scenario(args.config)
     if args.n_targets < 1:
         raise SmarthandError(f"--n-targets must be >= 1, got {args.n_targets}")
+    if args.out:
+        _refuse_existing(args, Path(args.out))
     rows = []
     for name, setup in scenario.fingers.items():
         methods = [m for m in ("analytic", "newton", "ga", "anfis") if m != "analytic" or setup.finger.n_joints == 2]
@@ -357,13 +362,21 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write_with_sidecar(out: Path, text: str, summary: dict, scenario: Scenario, args: argparse.Namespace) -> None:
-    """Write `out` and, beside it, ``<out>.json`` recording what produced it."""
-    meta = out.with_name(out.name + ".json")
+def _refuse_existing(args: argparse.Namespace, *paths: Path) -> None:
+    """Refuse, before any work, to replace existing outputs without ``--force``."""
     if not args.force:
-        for path in (out, meta):
+        for path in paths:
             if path.exists():
                 raise SmarthandError(f"output file {str(path)!r} already exists; pass --force to replace it")
+
+
+def _sidecar(out: Path) -> Path:
+    return out.with_name(out.name + ".json")
+
+
+def _write_with_sidecar(out: Path, text: str, summary: dict, scenario: Scenario, args: argparse.Namespace) -> None:
+    """Write `out` and, beside it, ``<out>.json`` recording what produced it."""
+    meta = _sidecar(out)
     atomic_file(out, text)
     atomic_file(meta, json_text({**summary, **_provenance(scenario, args)}))
 

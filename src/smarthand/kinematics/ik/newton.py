@@ -82,7 +82,9 @@ class NewtonIK:
         m = len(targets)
         best_q = None
         if initial is not None:
-            best_q = self._wrapped(newton_solve(f, targets, initial @ pinv.T, max_iterations=self.max_iterations) @ S.T)
+            best_q = self._wrapped(
+                targets, newton_solve(f, targets, initial @ pinv.T, max_iterations=self.max_iterations)
+            )
             done = self._ok(targets, best_q)
         else:
             done = np.zeros(m, dtype=bool)
@@ -93,7 +95,7 @@ class NewtonIK:
                 if len(todo) == 0:
                     break
                 theta = newton_solve(f, targets[todo], np.tile(th0, (len(todo), 1)), max_iterations=self.max_iterations)
-                q = self._wrapped(theta @ S.T)
+                q = self._wrapped(targets[todo], theta)
                 if best_q is None:
                     best_q = np.zeros((m, f.n_joints))
                     best_q[todo] = q
@@ -102,16 +104,23 @@ class NewtonIK:
                 todo = todo[~ok]
         return make_result(f, targets, best_q, self.name, self.tolerance)
 
-    def _wrapped(self, q: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Shift each joint that is its own independent coordinate by whole turns towards its limits' centre."""
-        S = self.finger.coupling_matrix
-        lim = self.finger.limits_array
-        q = q.copy()
+    def _wrapped(self, targets: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Joint angles of `theta`, each joint that is its own independent coordinate shifted by whole turns
+        towards the centre of its limits, then re-converged (a shift by 2 pi is not exact in floating point)."""
+        f = self.finger
+        S = f.coupling_matrix
+        lim = f.limits_array
+        q = theta @ S.T
+        shifted = np.zeros(len(q), dtype=bool)
         for i, row in enumerate(S):
             nz = np.flatnonzero(row)
             own = len(nz) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
             if own:  # FK is 2 pi periodic in this joint alone
-                q[:, i] -= 2 * np.pi * np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))  # exact when no turn
+                turns = np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))
+                q[:, i] -= 2 * np.pi * turns
+                shifted |= turns != 0
+        if shifted.any():
+            q[shifted] = newton_solve(f, targets[shifted], q[shifted] @ np.linalg.pinv(S).T, max_iterations=5) @ S.T
         return q
 
     def _ok(self, targets: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_]:
