@@ -98,5 +98,8 @@ class GeneticIK:
                 reason = str(res.message)
         note = ""
         if failures:
-            note = f"differential evolution did not converge for {len(failures)} target(s) (first: #{failures[0]}): {reason}"
+            note = (
+                f"differential evolution did not converge for {len(failures)} target(s) "
+                f"(first: #{failures[0]}): {reason}"
+            )
         return make_result(f, targets, q, self.name, self.tolerance, note=note)
