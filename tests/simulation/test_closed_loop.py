@@ -127,3 +127,36 @@ def test_divergence_is_an_error_naming_time_and_quantity(short_paper):
             g=9.81,
             max_torque=1e-3,
         )
+
+
+class _ZeroTorque:
+    """A controller that applies no torque (the plant then swings freely)."""
+
+    name = "zero"
+    n_internal = 0
+
+    def torque(self, t, q, dq, ref, z):
+        return np.zeros_like(q)
+
+    def internal_rate(self, t, q, dq, ref, z):
+        return np.zeros(0)
+
+
+@pytest.mark.parametrize("finger", ["thumb", "index"])
+@pytest.mark.parametrize("g", [0.0, 9.81])
+def test_simulator_conserves_energy_without_torque(paper, finger, g):
+    # tau = 0: T + V is a constant of the motion; the simulator's default tolerances (rtol 1e-10,
+    # atol 1e-12) keep its relative drift over 5 s of free swinging below 1e-8.
+    from smarthand.dynamics import kinetic_energy, potential_energy
+    from smarthand.simulation import simulate
+
+    setup = paper.fingers[finger]
+    f = setup.finger
+    ref = scenario_reference(paper, finger)
+    q0 = np.full(f.n_joints, 0.3)
+    dq0 = np.linspace(1.0, -2.0, f.n_joints)
+    res = simulate(f, _ZeroTorque(), ref, t0=0.0, tf=5.0, q0=q0, dq0=dq0, g=g, dt_out=0.05)
+    energy = np.array([kinetic_energy(f, q, dq) + potential_energy(f, q, g=g) for q, dq in zip(res.q, res.dq)])
+    scale = kinetic_energy(f, q0, dq0) + abs(potential_energy(f, q0, g=g))
+    assert res.success
+    assert np.max(np.abs(energy - energy[0])) / scale < 1e-8
