@@ -225,8 +225,8 @@ BAD = [
     ({"ik": {"hybrid": 1}}, r"ik\.hybrid: must be the name of an inverse-kinematics method or \"none\", got 1"),
     ({"ik": {"anfis": {"seed": -1}}}, r"ik\.anfis\.seed: must be an integer >= 0, got -1"),
     ({"ik": {"ga": {"seed": 1.5}}}, r"ik\.ga\.seed: must be an integer >= 0, got 1\.5"),
-    ({"ik": {"anfis": {"epochs": NAN}}}, r"ik\.anfis\.epochs: must be finite, got nan"),
-    ({"ik": {"ga": {"popsize": True}}}, r"ik\.ga\.popsize: must be a number, a string or a list, got True"),
+    ({"ik": {"anfis": {"epochs": NAN}}}, r"ik\.anfis\.epochs: must be an integer >= 1, got nan"),
+    ({"ik": {"ga": {"popsize": True}}}, r"ik\.ga\.popsize: must be an integer >= 1, got True"),
     ({"fingers": {"thumb": {"initial_q": [0, NAN]}}}, r"fingers\.thumb\.initial_q\[1\]: must be finite, got nan"),
     (
         {"fingers": {"thumb": {"trajectory": {"start": [1, 2, 3]}}}},

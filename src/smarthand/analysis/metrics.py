@@ -24,6 +24,8 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import trapezoid
 
+from smarthand._validation import SmarthandError
+
 __all__ = ["Metrics", "METRIC_NAMES", "tracking_metrics", "settling_time"]
 
 METRIC_NAMES = (
@@ -88,6 +90,12 @@ def tracking_metrics(t: NDArray[np.float64], e: NDArray[np.float64], tau: NDArra
     tau : ndarray, shape (m, n)
         Torques [N m].
     """
+    t, e, tau = np.asarray(t, dtype=float), np.asarray(e, dtype=float), np.asarray(tau, dtype=float)
+    if t.ndim != 1 or len(t) < 2 or e.shape[:1] != t.shape or tau.shape != e.shape:
+        raise SmarthandError(
+            f"`t`, `e`, `tau` must hold at least 2 samples with shapes (m,), (m, n), (m, n); "
+            f"got {t.shape}, {e.shape}, {tau.shape}"
+        )
     out: dict[str, list[float]] = {k: [] for k in METRIC_NAMES}
     span = float(t[-1] - t[0])
     for j in range(e.shape[1]):

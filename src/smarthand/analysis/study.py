@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from smarthand._validation import SmarthandError
 from smarthand.analysis.metrics import Metrics, tracking_metrics
 from smarthand.control.controllers import lqr_riccati
 from smarthand.control.error_response import pid_overshoot_pct, pid_poles
@@ -14,7 +15,11 @@ from smarthand.control.riccati import definiteness
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.closed_loop import SimulationResult, scenario_reference, simulate_scenario
 
-__all__ = ["StudyResult", "run_study", "weight_checks"]
+__all__ = ["SimulationFailedError", "StudyResult", "run_study", "weight_checks"]
+
+
+class SimulationFailedError(SmarthandError):
+    """A run of a study did not reach its end time."""
 
 
 @dataclass(frozen=True)
@@ -117,10 +122,10 @@ def run_study(
         if (name, method) not in refs:
             refs[name, method] = scenario_reference(scenario, name, ik=method)
         res = simulate_scenario(scenario, name, ctrl, reference=refs[name, method])
+        if not res.success:
+            raise SimulationFailedError(f"run {key} stopped before tf: {res.message}")
         runs[key] = res
         metrics[key] = tracking_metrics(res.t, res.e, res.tau)
-        if not res.success:
-            warnings.append(f"run {key} stopped early: {res.message}")
         if progress is not None:
             progress(key, res)
     hybrid_vs_exact = {}

@@ -20,11 +20,11 @@ import smarthand
 from smarthand._validation import SmarthandError
 from smarthand.analysis.metrics import METRIC_NAMES, tracking_metrics
 from smarthand.analysis.study import StudyResult, run_study, weight_checks
-from smarthand.cli.output import atomic_directory, atomic_file, csv_text, json_text
+from smarthand.cli.output import atomic_directory, atomic_file, atomic_files, csv_text, json_text, uninterrupted
 from smarthand.control.controllers import CONTROLLERS
 from smarthand.kinematics.ik.base import IK_METHODS, make_ik_solver
-from smarthand.models.scenario import Scenario, ScenarioError, default_scenario, default_scenario_text, load_scenario
-from smarthand.simulation.closed_loop import check_reachability, scenario_ik_solver
+from smarthand.models.scenario import Scenario, ScenarioError, default_scenario_text
+from smarthand.simulation.closed_loop import scenario_ik_solver, validated_scenario
 
 __all__ = ["main"]
 
@@ -51,9 +51,7 @@ _METRIC_HEADERS = {
 
 
 def _scenario(path: str | None) -> Scenario:
-    scenario = default_scenario() if path is None else load_scenario(path)
-    check_reachability(scenario)
-    return scenario
+    return validated_scenario(path)
 
 
 def _provenance(scenario: Scenario, args: argparse.Namespace) -> dict:
@@ -182,6 +180,14 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.dt_out is not None and not (np.isfinite(args.dt_out) and 0 < args.dt_out <= scenario.tf - scenario.t0):
         raise SmarthandError(f"--dt-out must be in (0, {scenario.tf - scenario.t0:g}] s, got {args.dt_out}")
     res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
+    if not res.success:
+        last = f"{res.t[-1]:.6g} s" if len(res.t) else "the first output sample"
+        print(
+            f"smarthand: error: the integrator stopped before tf (last sample at {last}): {res.message}; "
+            "nothing was written",
+            file=sys.stderr,
+        )
+        return 1
     m = tracking_metrics(res.t, res.e, res.tau).as_dict()
     _write_with_sidecar(
         Path(args.out), csv_text(res), {"metrics": m, "success": res.success, "message": res.message}, scenario, args
@@ -190,9 +196,6 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         f"{args.controller}/{args.finger}: {len(res.t)} samples to {args.out}; "
         f"RMS error {', '.join(f'{v:.4g}' for v in m['rms_error_rad'])} rad"
     )
-    if not res.success:
-        print(f"smarthand: error: the run stopped early: {res.message}", file=sys.stderr)
-        return 1
     return 0
 
 
@@ -287,7 +290,7 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
     opts = dict(scenario.ik_options.get("anfis", {}))
     seed = opts.pop("seed", 0)
     out = Path(args.out or f"anfis-{args.finger}.npz")
-    _refuse_existing(args, out)
+    _refuse_existing(args, out, _sidecar(out))
     total = finger.n_independent * int(opts.get("epochs", 50))
     start = time.perf_counter()
     with tqdm(total=total, desc=f"training ANFIS ({args.finger})", unit="epoch", file=sys.stderr) as bar:
@@ -302,9 +305,16 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
             raise SmarthandError(f"ik.anfis: {exc}") from None
     elapsed = time.perf_counter() - start
     tmp = out.with_name(f".{out.name}.partial")
+    record = {
+        "training_seconds": elapsed,
+        "final_training_rmse_rad": [m.train_error_[-1] for m in solver.models],
+        **_provenance(scenario, args),
+    }
     try:
         solver.save(tmp)
-        tmp.replace(out)
+        with uninterrupted():
+            tmp.replace(out)
+            atomic_file(_sidecar(out), json_text(record))
     finally:
         tmp.unlink(missing_ok=True)
     print(
@@ -376,9 +386,7 @@ def _sidecar(out: Path) -> Path:
 
 def _write_with_sidecar(out: Path, text: str, summary: dict, scenario: Scenario, args: argparse.Namespace) -> None:
     """Write `out` and, beside it, ``<out>.json`` recording what produced it."""
-    meta = _sidecar(out)
-    atomic_file(out, text)
-    atomic_file(meta, json_text({**summary, **_provenance(scenario, args)}))
+    atomic_files({out: text, _sidecar(out): json_text({**summary, **_provenance(scenario, args)})})
 
 
 def _check_finger(scenario: Scenario, finger: str) -> None:

@@ -7,7 +7,9 @@ import json
 import math
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
@@ -17,7 +19,15 @@ import numpy as np
 from smarthand._validation import SmarthandError
 from smarthand.simulation.closed_loop import SimulationResult
 
-__all__ = ["atomic_directory", "atomic_file", "csv_text", "json_text", "OutputExistsError"]
+__all__ = [
+    "atomic_directory",
+    "atomic_file",
+    "atomic_files",
+    "csv_text",
+    "json_text",
+    "OutputExistsError",
+    "uninterrupted",
+]
 
 
 class OutputExistsError(SmarthandError):
@@ -30,12 +40,44 @@ def _check_target(path: Path, force: bool) -> None:
         raise OutputExistsError(f"output {kind} {str(path)!r} already exists; pass --force to replace it")
 
 
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+@contextlib.contextmanager
+def uninterrupted() -> Iterator[None]:
+    """Hold Ctrl-C (and SIGTERM) over a few renames, so that outputs appear all together or not at all.
+
+    The signals are recorded by temporary handlers (Python runs handlers in the
+    main thread, whichever thread the signal hits) and acted on once the block
+    is done: Ctrl-C raises `KeyboardInterrupt`, SIGTERM is sent again.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous = {
+        sig: signal.signal(sig, lambda signum, frame: held.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+        if signal.SIGTERM in held:
+            os.kill(os.getpid(), signal.SIGTERM)
+        if signal.SIGINT in held:
+            raise KeyboardInterrupt
+
+
 @contextlib.contextmanager
 def atomic_directory(path: Path, *, force: bool = False) -> Iterator[Path]:
     """Yield a temporary directory beside `path`; on success it replaces `path` whole.
 
     On any exception (including Ctrl-C) the temporary directory is removed and
-    `path` is left as it was.
+    `path` is left as it was. The swap itself cannot be interrupted halfway.
     """
     path = Path(path)
     _check_target(path, force)
@@ -43,32 +85,51 @@ def atomic_directory(path: Path, *, force: bool = False) -> Iterator[Path]:
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=path.parent))
     try:
         yield tmp
-        if path.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=path.parent))
-            os.replace(path, old / path.name)
-            os.replace(tmp, path)
-            shutil.rmtree(old, ignore_errors=True)
-        else:
-            os.replace(tmp, path)
+        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; results follow the umask
+        with uninterrupted():
+            if path.exists():
+                old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=path.parent))
+                os.replace(path, old / path.name)
+                os.replace(tmp, path)
+                shutil.rmtree(old, ignore_errors=True)
+            else:
+                os.replace(tmp, path)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
 
 
+def atomic_files(texts: dict[Path, str], *, force: bool = True) -> None:
+    """Write several files through temporary names, then rename them all at once.
+
+    Either every file appears, or (on any error or Ctrl-C) none does and the
+    previous files are untouched.
+    """
+    paths = [Path(p) for p in texts]
+    for path in paths:
+        _check_target(path, force)
+    tmps: list[str] = []
+    try:
+        for path, text in zip(paths, texts.values()):
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
+            tmps.append(tmp)
+            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
+                fh.write(text)
+            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; results follow the umask
+        with uninterrupted():
+            for tmp, path in zip(tmps, paths):
+                os.replace(tmp, path)
+    except BaseException:
+        for tmp in tmps:
+            with contextlib.suppress(FileNotFoundError):
+                os.unlink(tmp)
+        raise
+
+
 def atomic_file(path: Path, text: str, *, force: bool = True) -> None:
     """Write `text` to `path` through a temporary file and a rename."""
-    path = Path(path)
-    _check_target(path, force)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
+    atomic_files({Path(path): text}, force=force)
 
 
 def csv_text(result: SimulationResult) -> str:

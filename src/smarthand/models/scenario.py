@@ -41,10 +41,16 @@ SCHEMA_VERSION = 1
 
 
 class ScenarioError(SmarthandError):
-    """A scenario is invalid; `errors` lists every problem found, one line each."""
+    """A scenario is invalid; `errors` lists every problem found, one line each.
 
-    def __init__(self, errors: list[str]):
+    `draft`, when not None, holds what did validate (``t0``, ``tf``, the
+    fingers that were built, ``hybrid_ik``), so that later stages can add their
+    own findings (e.g. unreachable targets) to the same report.
+    """
+
+    def __init__(self, errors: list[str], *, draft: dict[str, Any] | None = None):
         self.errors = list(errors)
+        self.draft = draft
         super().__init__("; ".join(self.errors))
 
 
@@ -221,6 +227,12 @@ def _merge(base: dict, override: dict, path: str, errors: list[str]) -> dict:
 # --- validation helpers: each appends "key: message" and returns a usable value ----
 
 
+def _short(value: Any) -> str:
+    """`repr` of a value, cut to one readable line."""
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
 class _Checker:
     def __init__(self) -> None:
         self.errors: list[str] = []
@@ -230,9 +242,13 @@ class _Checker:
 
     def number(self, value: Any, where: str, *, positive: bool = False, nonnegative: bool = False) -> float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            self.fail(where, f"must be a number, got {value!r}")
+            self.fail(where, f"must be a number, got {_short(value)}")
             return math.nan
-        v = float(value)
+        try:
+            v = float(value)
+        except OverflowError:
+            self.fail(where, f"must be a finite number, got an integer of {len(str(value))} digits")
+            return math.nan
         if not math.isfinite(v):
             self.fail(where, f"must be finite, got {value!r}")
         elif positive and v <= 0:
@@ -241,9 +257,15 @@ class _Checker:
             self.fail(where, f"must be >= 0, got {value!r}")
         return v
 
+    def integer(self, value: Any, where: str, *, minimum: int) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
+            self.fail(where, f"must be an integer >= {minimum}, got {_short(value)}")
+            return minimum
+        return value
+
     def vector(self, value: Any, where: str, n: int | None = None, **kw: bool) -> tuple[float, ...]:
         if not isinstance(value, list):
-            self.fail(where, f"must be a list of numbers, got {value!r}")
+            self.fail(where, f"must be a list of numbers, got {_short(value)}")
             return tuple([math.nan] * (n or 0))
         if n is not None and len(value) != n:
             self.fail(where, f"must have {n} entries, got {len(value)}")
@@ -292,117 +314,126 @@ def _check_weight(
         ck.fail(where, f"must be positive semidefinite; its smallest eigenvalue is {lam:.4g}{hint}")
 
 
-def scenario_from_dict(data: dict[str, Any]) -> Scenario:
-    """Build a validated `Scenario` from a mapping merged over the default.
+#: Largest |time| accepted [s]: beyond it the cubic's time matrix (eq. 5) loses all precision.
+MAX_ABS_TIME = 1e6
+#: Admissible integrator tolerances.
+RTOL_RANGE = (1e-13, 0.1)
+ATOL_RANGE = (1e-20, 1.0)
+#: Most output samples one run may write.
+MAX_SAMPLES = 10_000_000
+#: Rules for the options of the inverse-kinematics methods (``[ik.<method>]``); they mirror the
+#: solvers' own checks so that a bad option is refused before any work starts.
+_IK_OPTIONS: dict[str, tuple[str, Any]] = {
+    "seed": ("int", 0),
+    "n_train": ("int", 1),
+    "epochs": ("int", 1),
+    "popsize": ("int", 1),
+    "maxiter": ("int", 1),
+    "n_mfs": ("ints", 1),
+    "mf": ("choice", ("gauss", "gbell")),
+    "inputs": ("choice", ("stretch", "polar", "cartesian")),
+}
 
-    Parameters
-    ----------
-    data : dict
-        A (partial) scenario mapping, as read from TOML.
 
-    Raises
-    ------
-    ScenarioError
-        Listing every invalid or unknown key found.
-    """
-    ck = _Checker()
-    if not isinstance(data, dict):
-        raise ScenarioError([f"scenario must be a table, got {data!r}"])
-    default = _default_mapping()
-    # A new finger name gets the defaults of no finger: it must give every key.
-    base = copy.deepcopy(default)
-    for name in data.get("fingers", {}) if isinstance(data.get("fingers"), dict) else {}:
-        if name not in base["fingers"]:
-            ck.fail(f"fingers.{name}", f"unknown finger; expected one of {sorted(base['fingers'])}")
-    raw = _merge(base, data, "", ck.errors)
-
-    if raw.get("schema_version") != SCHEMA_VERSION:
-        ck.fail("schema_version", f"must be {SCHEMA_VERSION}, got {raw.get('schema_version')!r}")
-    sim = raw["simulation"]
+def _times(ck: _Checker, sim: dict[str, Any]) -> tuple[float, ...]:
     t0 = ck.number(sim["t0"], "simulation.t0")
     tf = ck.number(sim["tf"], "simulation.tf")
-    if math.isfinite(t0) and math.isfinite(tf) and tf <= t0:
+    for key, v in (("t0", t0), ("tf", tf)):
+        if math.isfinite(v) and abs(v) > MAX_ABS_TIME:
+            ck.fail(f"simulation.{key}", f"must lie in [-{MAX_ABS_TIME:g}, {MAX_ABS_TIME:g}] s, got {v}")
+    span_ok = math.isfinite(t0) and math.isfinite(tf) and abs(t0) <= MAX_ABS_TIME and abs(tf) <= MAX_ABS_TIME
+    if span_ok and tf <= t0:
         ck.fail("simulation.tf", f"must be greater than simulation.t0 = {t0}, got {tf}")
     dt_out = ck.number(sim["dt_out"], "simulation.dt_out", positive=True)
-    if math.isfinite(t0) and math.isfinite(tf) and tf > t0 and dt_out > tf - t0:
-        ck.fail("simulation.dt_out", f"must be at most tf - t0 = {tf - t0}, got {dt_out}")
+    if span_ok and tf > t0 and dt_out > 0:
+        if dt_out > tf - t0:
+            ck.fail("simulation.dt_out", f"must be at most tf - t0 = {tf - t0}, got {dt_out}")
+        elif (tf - t0) / dt_out > MAX_SAMPLES:
+            ck.fail(
+                "simulation.dt_out",
+                f"must be at least (tf - t0) / {MAX_SAMPLES:.0e} = "
+                f"{(tf - t0) / MAX_SAMPLES:.3g} s (at most {MAX_SAMPLES:.0e} samples), got {dt_out}",
+            )
     gravity = ck.number(sim["gravity"], "simulation.gravity", nonnegative=True)
     rtol = ck.number(sim["rtol"], "simulation.rtol", positive=True)
     atol = ck.number(sim["atol"], "simulation.atol", positive=True)
+    # SciPy's integrators cannot honour tighter tolerances than these in double precision
+    if rtol > 0 and not RTOL_RANGE[0] <= rtol <= RTOL_RANGE[1]:
+        ck.fail("simulation.rtol", f"must lie in [{RTOL_RANGE[0]:g}, {RTOL_RANGE[1]:g}], got {rtol}")
+    if atol > 0 and not ATOL_RANGE[0] <= atol <= ATOL_RANGE[1]:
+        ck.fail("simulation.atol", f"must lie in [{ATOL_RANGE[0]:g}, {ATOL_RANGE[1]:g}] (rad, rad/s), got {atol}")
+    return t0, tf, dt_out, gravity, rtol, atol
 
-    fingers: dict[str, FingerSetup] = {}
-    for name, f in raw["fingers"].items():
-        where = f"fingers.{name}"
-        lengths = ck.vector(f["lengths"], f"{where}.lengths", positive=True)
-        n = len(lengths)
-        masses = ck.vector(f["masses"], f"{where}.masses", n, positive=True)
-        inertias = ck.vector(f["inertias"], f"{where}.inertias", n, positive=True)
-        com = ck.vector(f["com"], f"{where}.com", n, nonnegative=True)
-        for i, (c, L) in enumerate(zip(com, lengths)):
-            if c > L:
-                ck.fail(f"{where}.com[{i}]", f"must lie on the link, in [0, {L}] m, got {c}")
-        lim_raw = f["joint_limits_deg"]
-        limits = []
-        if not isinstance(lim_raw, list) or len(lim_raw) != n:
-            ck.fail(f"{where}.joint_limits_deg", f"must be a list of {n} [lower, upper] pairs, got {lim_raw!r}")
-        else:
-            for i, pair in enumerate(lim_raw):
-                lo, hi = (ck.vector(pair, f"{where}.joint_limits_deg[{i}]", 2) + (math.nan, math.nan))[:2]
-                if lo >= hi:
-                    ck.fail(f"{where}.joint_limits_deg[{i}]", f"must have lower < upper, got [{lo}, {hi}]")
-                limits.append((math.radians(lo), math.radians(hi)))
-        base_xy = ck.vector(f["base"], f"{where}.base", 2)
-        coupling = None
-        if "coupling" in f:
-            k = (
-                len(f["coupling"][0])
-                if isinstance(f["coupling"], list) and f["coupling"] and isinstance(f["coupling"][0], list)
-                else 0
-            )
-            S = ck.matrix(f["coupling"], f"{where}.coupling", (n, max(k, 1)))
-            coupling = tuple(map(tuple, S))
-        q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
-        dq0 = ck.vector(f["initial_dq"], f"{where}.initial_dq", n)
-        ik = f["ik"]
-        if not isinstance(ik, str):
-            ck.fail(f"{where}.ik", f"must be the name of an inverse-kinematics method, got {ik!r}")
-        tr = f["trajectory"]
-        path = PathSpec(
-            *(
-                ck.vector(tr[k], f"{where}.trajectory.{k}", 2)
-                for k in ("start", "end", "start_velocity", "end_velocity")
-            )
+
+def _finger(ck: _Checker, name: str, f: dict[str, Any]) -> tuple[int, FingerSetup | None]:
+    """Check one finger's table; return its number of joints (0 if unknown) and its setup if valid."""
+    where = f"fingers.{name}"
+    n_errors = len(ck.errors)
+    lengths = ck.vector(f["lengths"], f"{where}.lengths", positive=True)
+    n = len(lengths)
+    if n == 0:
+        if isinstance(f["lengths"], list):
+            ck.fail(f"{where}.lengths", "must list at least one link length [m], got []")
+        return 0, None
+    masses = ck.vector(f["masses"], f"{where}.masses", n, positive=True)
+    inertias = ck.vector(f["inertias"], f"{where}.inertias", n, positive=True)
+    com = ck.vector(f["com"], f"{where}.com", n, nonnegative=True)
+    for i, (c, L) in enumerate(zip(com, lengths)):
+        if c > L:
+            ck.fail(f"{where}.com[{i}]", f"must lie on the link, in [0, {L}] m, got {c}")
+    lim_raw = f["joint_limits_deg"]
+    limits = []
+    if not isinstance(lim_raw, list) or len(lim_raw) != n:
+        ck.fail(f"{where}.joint_limits_deg", f"must be a list of {n} [lower, upper] pairs, got {_short(lim_raw)}")
+    else:
+        for i, pair in enumerate(lim_raw):
+            lo, hi = (ck.vector(pair, f"{where}.joint_limits_deg[{i}]", 2) + (math.nan, math.nan))[:2]
+            if lo >= hi:
+                ck.fail(f"{where}.joint_limits_deg[{i}]", f"must have lower < upper, got [{lo}, {hi}]")
+            limits.append((math.radians(lo), math.radians(hi)))
+    base_xy = ck.vector(f["base"], f"{where}.base", 2)
+    coupling = None
+    if "coupling" in f:
+        c_raw = f["coupling"]
+        k = len(c_raw[0]) if isinstance(c_raw, list) and c_raw and isinstance(c_raw[0], list) else 0
+        coupling = tuple(map(tuple, ck.matrix(c_raw, f"{where}.coupling", (n, max(k, 1)))))
+    q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
+    dq0 = ck.vector(f["initial_dq"], f"{where}.initial_dq", n)
+    ik = f["ik"]
+    if not isinstance(ik, str):
+        ck.fail(f"{where}.ik", f"must be the name of an inverse-kinematics method, got {_short(ik)}")
+    tr = f["trajectory"]
+    keys = ("start", "end", "start_velocity", "end_velocity")
+    path = PathSpec(*(ck.vector(tr[k], f"{where}.trajectory.{k}", 2) for k in keys))
+    if len(ck.errors) > n_errors:
+        return n, None
+    try:
+        finger = Finger(
+            name=name,
+            lengths=lengths,
+            masses=masses,
+            inertias=inertias,
+            com=com,
+            joint_limits=tuple(limits),
+            base=base_xy,
+            coupling=coupling,
         )
-        finger = None
-        if not any(e.startswith(where + ".") for e in ck.errors):
-            try:
-                finger = Finger(
-                    name=name,
-                    lengths=lengths,
-                    masses=masses,
-                    inertias=inertias,
-                    com=com,
-                    joint_limits=tuple(limits),
-                    base=base_xy,
-                    coupling=coupling,
-                )
-            except SmarthandError as exc:
-                ck.fail(where, str(exc))
-        if finger is not None:
-            fingers[name] = FingerSetup(finger=finger, path=path, initial_q=q0, initial_dq=dq0, ik=ik)
+    except SmarthandError as exc:
+        ck.fail(where, str(exc))
+        return n, None
+    return n, FingerSetup(finger=finger, path=path, initial_q=q0, initial_dq=dq0, ik=ik)
 
-    pid_raw = raw["controllers"]["pid"]
-    pid = PIDGains(*(ck.number(pid_raw[k], f"controllers.pid.{k}", nonnegative=True) for k in ("kp", "ki", "kd")))
-    lqr_raw = raw["controllers"]["lqr"]
+
+def _lqr(ck: _Checker, lqr_raw: dict[str, Any], user: dict[str, Any], sizes: dict[str, int]) -> tuple[bool, dict]:
     allow = ck.boolean(lqr_raw["allow_indefinite_q"], "controllers.lqr.allow_indefinite_q")
-    # The paper preset opts in for its own Q matrices only: a file that brings
-    # its own Q must opt in itself.
-    user_lqr = data.get("controllers", {}).get("lqr", {}) if isinstance(data.get("controllers"), dict) else {}
+    # The paper preset opts in for its own Q matrices only: a file that brings its own Q must opt in itself.
+    user_lqr = user.get("controllers", {}).get("lqr", {}) if isinstance(user.get("controllers"), dict) else {}
     user_lqr = user_lqr if isinstance(user_lqr, dict) else {}
     user_opted = "allow_indefinite_q" in user_lqr
-    lqr: dict[str, LQRWeights] = {}
-    for name, setup in fingers.items():
-        n = setup.finger.n_joints
+    weights: dict[str, LQRWeights] = {}
+    for name, n in sizes.items():
+        if n == 0:
+            continue
         w = lqr_raw.get(name)
         where = f"controllers.lqr.{name}"
         if not isinstance(w, dict):
@@ -415,33 +446,80 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         _check_weight(ck, Q, f"{where}.Q", definite=False, allow_indefinite=allow and (user_opted or not own_q))
         _check_weight(ck, R, f"{where}.R", definite=True)
         _check_weight(ck, F, f"{where}.F", definite=False)
-        lqr[name] = LQRWeights(Q=Q, R=R, F=F)
+        weights[name] = LQRWeights(Q=Q, R=R, F=F)
+    return allow, weights
 
-    ik_raw = raw["ik"]
-    hybrid_ik = ik_raw["hybrid"]
-    if not isinstance(hybrid_ik, str):
-        ck.fail("ik.hybrid", f'must be the name of an inverse-kinematics method or "none", got {hybrid_ik!r}')
-    ik_options: dict[str, dict[str, Any]] = {}
+
+def _ik(ck: _Checker, ik_raw: dict[str, Any]) -> tuple[str, dict[str, dict[str, Any]]]:
+    hybrid = ik_raw["hybrid"]
+    if not isinstance(hybrid, str):
+        ck.fail("ik.hybrid", f'must be the name of an inverse-kinematics method or "none", got {_short(hybrid)}')
+    options: dict[str, dict[str, Any]] = {}
     for method, opts in ik_raw.items():
         if method == "hybrid":
             continue
-        ik_options[method] = {}
+        options[method] = {}
         for key, value in opts.items():
             where = f"ik.{method}.{key}"
-            if isinstance(value, bool) or not isinstance(value, (int, float, str, list)):
-                ck.fail(where, f"must be a number, a string or a list, got {value!r}")
-            elif isinstance(value, float) and not math.isfinite(value):
-                ck.fail(where, f"must be finite, got {value!r}")
-            elif key == "seed" and not (isinstance(value, int) and value >= 0):
-                ck.fail(where, f"must be an integer >= 0, got {value!r}")
-            ik_options[method][key] = tuple(value) if isinstance(value, list) else value
+            kind, arg = _IK_OPTIONS.get(key, ("any", None))
+            if kind == "int":
+                value = ck.integer(value, where, minimum=arg)
+            elif kind == "ints" and isinstance(value, list) and value:
+                value = tuple(ck.integer(v, f"{where}[{k}]", minimum=arg) for k, v in enumerate(value))
+            elif kind == "ints":
+                value = (ck.integer(value, where, minimum=arg),)
+            elif kind == "choice":
+                value = ck.string(value, where, arg)
+            options[method][key] = value
+    return hybrid, options
 
+
+def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+    """Build a validated `Scenario` from a mapping merged over the default.
+
+    Parameters
+    ----------
+    data : dict
+        A (partial) scenario mapping, as read from TOML.
+
+    Raises
+    ------
+    ScenarioError
+        Listing every invalid or unknown key found; its `draft` holds what did validate.
+    """
+    ck = _Checker()
+    if not isinstance(data, dict):
+        raise ScenarioError([f"scenario must be a table, got {_short(data)}"])
+    base = copy.deepcopy(_default_mapping())
+    # a new finger name gets the defaults of no finger, so it cannot be completed: refuse it
+    for name in data.get("fingers", {}) if isinstance(data.get("fingers"), dict) else {}:
+        if name not in base["fingers"]:
+            ck.fail(f"fingers.{name}", f"unknown finger; expected one of {sorted(base['fingers'])}")
+    raw = _merge(base, data, "", ck.errors)
+
+    version = raw.get("schema_version")
+    if isinstance(version, bool) or version != SCHEMA_VERSION:
+        ck.fail("schema_version", f"must be {SCHEMA_VERSION}, got {_short(version)}")
+    t0, tf, dt_out, gravity, rtol, atol = _times(ck, raw["simulation"])
+    fingers: dict[str, FingerSetup] = {}
+    sizes: dict[str, int] = {}
+    for name, f in raw["fingers"].items():
+        sizes[name], setup = _finger(ck, name, f)
+        if setup is not None:
+            fingers[name] = setup
+    pid_raw = raw["controllers"]["pid"]
+    pid = PIDGains(*(ck.number(pid_raw[k], f"controllers.pid.{k}", nonnegative=True) for k in ("kp", "ki", "kd")))
+    allow, lqr = _lqr(ck, raw["controllers"]["lqr"], data, sizes)
+    hybrid_ik, ik_options = _ik(ck, raw["ik"])
     figs = raw["figures"]
     side = ck.number(figs["object_side"], "figures.object_side", positive=True)
     center = ck.vector(figs["object_center"], "figures.object_center", 2)
 
     if ck.errors:
-        raise ScenarioError(ck.errors)
+        time_ok = not any(e.startswith("simulation.t") for e in ck.errors)
+        hybrid = hybrid_ik if isinstance(hybrid_ik, str) else "none"  # its own error is already listed
+        draft = {"t0": t0, "tf": tf, "fingers": fingers, "hybrid_ik": hybrid} if time_ok else None
+        raise ScenarioError(ck.errors, draft=draft)
     return Scenario(
         t0=t0,
         tf=tf,

@@ -4,10 +4,12 @@ from smarthand.simulation.closed_loop import (
     SimulationDivergedError,
     SimulationResult,
     check_reachability,
+    reachability_errors,
     scenario_ik_solver,
     scenario_reference,
     simulate,
     simulate_scenario,
+    validated_scenario,
 )
 
 __all__ = [
@@ -18,4 +20,6 @@ __all__ = [
     "scenario_reference",
     "simulate",
     "simulate_scenario",
+    "reachability_errors",
+    "validated_scenario",
 ]

@@ -22,17 +22,19 @@ from smarthand.kinematics.ik.base import IK_METHODS, IKSolver, make_ik_solver
 from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
 from smarthand.kinematics.workspace import unreachable_targets
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import Scenario, ScenarioError
+from smarthand.models.scenario import MAX_SAMPLES, FingerSetup, Scenario, ScenarioError, default_scenario, load_scenario
 from smarthand.trajectory.cubic import cubic_trajectory
 
 __all__ = [
     "SimulationDivergedError",
     "SimulationResult",
     "check_reachability",
+    "reachability_errors",
     "scenario_ik_solver",
     "scenario_reference",
     "simulate",
     "simulate_scenario",
+    "validated_scenario",
 ]
 
 
@@ -163,8 +165,8 @@ def simulate(
     dq0 = as_array(dq0, "dq0", (n,))
     if not tf > t0:
         raise SmarthandError(f"`tf` must be greater than `t0` = {t0}, got {tf}")
-    if not dt_out > 0:
-        raise SmarthandError(f"`dt_out` must be > 0 [s], got {dt_out}")
+    if not dt_out > 0 or (tf - t0) / dt_out > MAX_SAMPLES:
+        raise SmarthandError(f"`dt_out` must be > 0 and give at most {MAX_SAMPLES:.0e} samples [s], got {dt_out}")
     nz = controller.n_internal
 
     def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -183,9 +185,9 @@ def simulate(
     y0 = np.concatenate([q0, dq0, np.zeros(nz)])
     sol = solve_ivp(rhs, (t0, tf), y0, method=method, rtol=rtol, atol=atol, t_eval=t_out, dense_output=False)
     if not sol.success:
-        # keep what was integrated; the result reports the failure
-        t_out = sol.t
-    Y = sol.y.T
+        # keep what was integrated (possibly nothing); the result reports the failure
+        t_out = np.asarray(sol.t, dtype=float)
+    Y = np.asarray(sol.y, dtype=float).reshape(len(y0), len(t_out)).T
     q, dq, z = Y[:, :n], Y[:, n : 2 * n], Y[:, 2 * n :]
     q_des, dq_des, ddq_des = reference(t_out)
     tau = np.array(
@@ -206,28 +208,35 @@ def simulate(
     )
 
 
-def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
-    """Check every finger's targets, and its straight desired path, against its joint-limited workspace.
+def reachability_errors(
+    fingers: dict[str, FingerSetup], t0: float, tf: float, hybrid_ik: str, *, samples: int = 201
+) -> list[str]:
+    """What no configuration inside the joint limits reaches, and unusable IK method names, with key paths.
 
     Parameters
     ----------
-    scenario : Scenario
+    fingers : dict of str to FingerSetup
+    t0, tf : float
+        Time span of the desired paths [s].
+    hybrid_ik : str
+        The ``ik.hybrid`` method (or ``"none"``).
     samples : int
         Points along each path at which reachability is checked.
 
-    Raises
-    ------
-    ScenarioError
-        Naming the key of every unreachable target (``fingers.<name>.trajectory.start``)
-        and of every path that leaves the workspace part-way (``fingers.<name>.trajectory``).
+    Returns
+    -------
+    list of str
+        One ``"key: message"`` line per problem (empty if none).
     """
     errors = []
-    for name, setup in scenario.fingers.items():
+    if hybrid_ik != "none" and hybrid_ik not in IK_METHODS:
+        errors.append(f"ik.hybrid: must be one of {sorted(IK_METHODS)} or 'none', got {hybrid_ik!r}")
+    for name, setup in fingers.items():
+        f, spec = setup.finger, setup.path
         if setup.ik not in IK_METHODS:
             errors.append(f"fingers.{name}.ik: must be one of {sorted(IK_METHODS)}, got {setup.ik!r}")
-        elif setup.ik == "analytic" and (setup.finger.n_joints != 2 or setup.finger.n_independent != 2):
+        elif setup.ik == "analytic" and (f.n_joints != 2 or f.n_independent != 2):
             errors.append(f"fingers.{name}.ik: 'analytic' needs a two-link finger without coupling; use 'newton'")
-        f, spec = setup.finger, setup.path
         ends_ok = True
         for key in ("start", "end"):
             p = np.asarray(getattr(spec, key), dtype=float)
@@ -239,10 +248,8 @@ def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
                     f"of finger {name!r} (distance {dist:.4g} m from its base, reach {f.reach:.4g} m)"
                 )
         if ends_ok:
-            path = cubic_trajectory(
-                scenario.t0, spec.start, spec.start_velocity, scenario.tf, spec.end, spec.end_velocity
-            )
-            t = np.linspace(scenario.t0, scenario.tf, samples)
+            path = cubic_trajectory(t0, spec.start, spec.start_velocity, tf, spec.end, spec.end_velocity)
+            t = np.linspace(t0, tf, samples)
             p = path.evaluate(t)[0]
             bad = np.flatnonzero(unreachable_targets(f, p))
             if len(bad):
@@ -251,8 +258,42 @@ def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
                     f"fingers.{name}.trajectory: the desired path leaves the joint-limited workspace of finger "
                     f"{name!r} at t = {t[i]:.4g} s, p = {np.round(p[i], 6).tolist()} m"
                 )
+    return errors
+
+
+def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
+    """Check every finger's targets, and its straight desired path, against its joint-limited workspace.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key of every unreachable target (``fingers.<name>.trajectory.start``),
+        of every path that leaves the workspace part-way (``fingers.<name>.trajectory``)
+        and of every unusable IK method name.
+    """
+    errors = reachability_errors(scenario.fingers, scenario.t0, scenario.tf, scenario.hybrid_ik, samples=samples)
     if errors:
         raise ScenarioError(errors)
+
+
+def validated_scenario(path: str | None = None) -> Scenario:
+    """The default scenario, or `path` merged over it, validated as a whole before any work.
+
+    Every problem is reported at once: those of the file's values and, for the
+    fingers that did validate, unreachable targets and paths.
+
+    Raises
+    ------
+    ScenarioError
+    """
+    try:
+        scenario = default_scenario() if path is None else load_scenario(path)
+    except ScenarioError as exc:
+        d = exc.draft
+        extra = [] if d is None else reachability_errors(d["fingers"], d["t0"], d["tf"], d["hybrid_ik"])
+        raise ScenarioError(exc.errors + extra) from None
+    check_reachability(scenario)
+    return scenario
 
 
 def scenario_ik_solver(scenario: Scenario, finger_name: str, method: str | None = None) -> IKSolver:
@@ -269,7 +310,7 @@ def scenario_ik_solver(scenario: Scenario, finger_name: str, method: str | None 
     ScenarioError
         Naming the key when the method is unknown or an option is refused.
     """
-    where = f"fingers.{finger_name}.ik" if method is None else "--ik"
+    where = f"fingers.{finger_name}.ik" if method is None else "`method`"
     method = scenario.fingers[finger_name].ik if method is None else method
     if method not in IK_METHODS:
         raise ScenarioError([f"{where}: must be one of {sorted(IK_METHODS)}, got {method!r}"])
@@ -278,10 +319,8 @@ def scenario_ik_solver(scenario: Scenario, finger_name: str, method: str | None 
         opts["rng"] = opts.pop("seed")
     try:
         return make_ik_solver(method, scenario.fingers[finger_name].finger, **opts)
-    except TypeError as exc:
-        raise ScenarioError([f"ik.{method}: {exc}"]) from None
-    except SmarthandError as exc:
-        raise ScenarioError([f"{where} = {method!r}: {exc}"]) from None
+    except (TypeError, SmarthandError) as exc:
+        raise ScenarioError([f"ik.{method} (inverse kinematics of finger {finger_name!r}): {exc}"]) from None
 
 
 def scenario_reference(scenario: Scenario, finger_name: str, *, ik: str | None = None) -> JointReference:

@@ -50,7 +50,16 @@ def cubic_coefficients(
             [0.0, 1.0, 2 * tf, 3 * tf**2],
         ]
     )
-    return np.linalg.solve(T, P)
+    try:
+        A = np.linalg.solve(T, P)
+    except (np.linalg.LinAlgError, OverflowError):
+        A = np.full((4, d), np.nan)
+    if not np.all(np.isfinite(A)):
+        raise SmarthandError(
+            f"the time matrix T of eq. 5 is singular in floating point for `t0` = {t0}, `tf` = {tf}: "
+            "use times of moderate size (e.g. start at t0 = 0)"
+        )
+    return A
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,9 @@ from smarthand.models.finger import Finger
 
 __all__ = ["NewtonIK", "newton_solve"]
 
+#: How far outside the joint box [rad] a converged solution may be clipped back onto it.
+LIMIT_SLACK = 1e-6
+
 
 def newton_solve(
     finger: Finger,
@@ -28,26 +31,31 @@ def newton_solve(
     *,
     max_iterations: int = 50,
     damping: float = 1e-14,
+    fixed: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float64]:
     """Damped Newton iterations from `theta0`, shape (m, k), for `targets`, shape (m, 2).
 
-    Returns the independent coordinates, shape (m, k), after convergence
-    (step below 1e-15 rad) or `max_iterations`.
+    `fixed`, shape (m, k), holds coordinates at their starting values (the
+    reduced problem on a joint limit). Returns the independent coordinates,
+    shape (m, k), after convergence (step below 1e-15 rad) or `max_iterations`.
     """
     S = finger.coupling_matrix
     theta = np.array(theta0, dtype=float)
     k = S.shape[1]
-    scale = finger.reach**2
+    # lengths in units of the reach, so the damping and the stopping rule do not depend on the finger's size
+    unit = 1.0 / finger.reach
     active = np.ones(len(theta), dtype=bool)
     for _ in range(max_iterations):
         if not active.any():
             break
         th = theta[active]
         q = th @ S.T
-        r = forward_kinematics(finger, q) - targets[active]
-        Jt = coupled_jacobian(finger, q)
+        r = (forward_kinematics(finger, q) - targets[active]) * unit
+        Jt = coupled_jacobian(finger, q) * unit
+        if fixed is not None:
+            Jt = np.where(fixed[active][:, None, :], 0.0, Jt)
         JT = np.swapaxes(Jt, -1, -2)
-        H = JT @ Jt + damping * scale * np.eye(k)
+        H = JT @ Jt + damping * np.eye(k)
         step = -np.linalg.solve(H, (JT @ r[..., None]))[..., 0]
         theta[active] = th + step
         idx = np.flatnonzero(active)
@@ -105,8 +113,17 @@ class NewtonIK:
         return make_result(f, targets, best_q, self.name, self.tolerance)
 
     def _wrapped(self, targets: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Joint angles of `theta`, each joint that is its own independent coordinate shifted by whole turns
-        towards the centre of its limits, then re-converged (a shift by 2 pi is not exact in floating point)."""
+        """Joint angles of converged `theta`, brought into the joint limits where they are only nominally out.
+
+        Each joint that is its own independent coordinate is shifted by whole
+        turns towards the centre of its limits (FK is 2 pi periodic in it) and
+        re-converged, since a shift by 2 pi is not exact in floating point.
+        Then coordinates within `LIMIT_SLACK` outside the box are clipped onto
+        it and the others re-converged with them held there: at a
+        straight-finger corner (a singular configuration) Newton converges only
+        slowly and stops ~1e-8 rad outside. The result is judged afterwards on
+        its true position error.
+        """
         f = self.finger
         S = f.coupling_matrix
         lim = f.limits_array
@@ -115,13 +132,21 @@ class NewtonIK:
         for i, row in enumerate(S):
             nz = np.flatnonzero(row)
             own = len(nz) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
-            if own:  # FK is 2 pi periodic in this joint alone
+            if own:
                 turns = np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))
                 q[:, i] -= 2 * np.pi * turns
                 shifted |= turns != 0
+        theta = q @ np.linalg.pinv(S).T
         if shifted.any():
-            q[shifted] = newton_solve(f, targets[shifted], q[shifted] @ np.linalg.pinv(S).T, max_iterations=5) @ S.T
-        return q
+            theta[shifted] = newton_solve(f, targets[shifted], theta[shifted], max_iterations=5)
+        box = f.independent_limits
+        near = (theta >= box[:, 0] - LIMIT_SLACK) & (theta <= box[:, 1] + LIMIT_SLACK)
+        clipped = near & ((theta < box[:, 0]) | (theta > box[:, 1]))
+        theta = np.where(near, np.clip(theta, box[:, 0], box[:, 1]), theta)
+        rows = clipped.any(axis=1)
+        if rows.any():  # re-converge the free coordinates with the clipped ones held on their limits
+            theta[rows] = newton_solve(f, targets[rows], theta[rows], max_iterations=20, fixed=clipped[rows])
+        return theta @ S.T
 
     def _ok(self, targets: NDArray[np.float64], q: NDArray[np.float64]) -> NDArray[np.bool_]:
         err = np.linalg.norm(forward_kinematics(self.finger, q) - targets, axis=-1)
