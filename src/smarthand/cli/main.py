@@ -305,9 +305,14 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
             raise SmarthandError(f"ik.anfis: {exc}") from None
     elapsed = time.perf_counter() - start
     tmp = out.with_name(f".{out.name}.partial")
+    report = solver.training
+    if not report.success:
+        raise SmarthandError(f"ANFIS training failed: {report.message}; nothing was written")
     record = {
         "training_seconds": elapsed,
-        "final_training_rmse_rad": [m.train_error_[-1] for m in solver.models],
+        "success": report.success,
+        "message": report.message,
+        "final_training_rmse_rad": list(report.final_rmse),
         **_provenance(scenario, args),
     }
     try:
@@ -318,10 +323,8 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
     finally:
         tmp.unlink(missing_ok=True)
     print(
-        f"trained {finger.n_independent} ANFIS networks for {args.finger!r} in {elapsed:.2f} s "
-        f"(seed {seed}); final training RMSE "
-        + ", ".join(f"{m.train_error_[-1]:.3g}" for m in solver.models)
-        + f" rad; saved to {out}"
+        f"trained {finger.n_independent} ANFIS networks for {args.finger!r} in {elapsed:.2f} s (seed {seed}): "
+        f"{report.message}; saved to {out}"
     )
     return 0
 

@@ -598,3 +598,18 @@ def _three_free():
 def test_ik_error_messages(call, match):
     with pytest.raises(SmarthandError, match=match):
         call()
+
+
+def test_training_report_says_how_learning_ended():
+    from smarthand.kinematics.ik.anfis import ANFISIK
+    from smarthand.models import paper_thumb
+
+    solver = ANFISIK(paper_thumb(), epochs=5, n_train=300, rng=1)
+    report = solver.training
+    assert report.success and report.epochs == (5, 5)
+    assert report.message.startswith("training converged: final RMSE")
+    assert all(r == m.train_error_[-1] for r, m in zip(report.final_rmse, solver.models))
+    solver.models[0].train_error_ = np.array([1.0, np.nan])  # a history as a diverged fit would leave it
+    assert not solver.training.success and "non-finite" in solver.training.message
+    solver.models[0].train_error_ = np.array([1.0, 2.0])
+    assert not solver.training.success and "grew over the epochs for network(s) [0]" in solver.training.message

@@ -58,6 +58,7 @@ __all__ = [
     "IK_INPUTS",
     "IK_TOLERANCE",
     "MEMBERSHIP_FUNCTIONS",
+    "TrainingReport",
     "NotFittedError",  # noqa: F822  (created on first access by the module `__getattr__`)
     "fit_ik_anfis",
     "step_size_schedule",
@@ -883,6 +884,27 @@ def _finger_record(finger: Finger) -> dict[str, Any]:
     return json.loads(json.dumps(dataclasses.asdict(finger)))
 
 
+@dataclasses.dataclass(frozen=True)
+class TrainingReport:
+    """How the hybrid learning of an `ANFISIK`'s networks ended.
+
+    Attributes
+    ----------
+    success : bool
+        Every training error finite and none larger at the end than at the start.
+    message : str
+    final_rmse : tuple of float
+        Last training RMSE of each network [rad].
+    epochs : tuple of int
+        Epochs run by each network.
+    """
+
+    success: bool
+    message: str
+    final_rmse: tuple[float, ...]
+    epochs: tuple[int, ...]
+
+
 @register_ik_method("anfis")
 class ANFISIK:
     r"""Inverse kinematics by ANFIS networks, one per independent coordinate.
@@ -1005,6 +1027,26 @@ class ANFISIK:
             if model.n_features_in_ != 2:
                 raise SmarthandError(f"`models[{j}]` must take 2 inputs, got {model.n_features_in_}")
         self.models = models
+
+    @property
+    def training(self) -> TrainingReport:
+        """How the networks' hybrid learning ended (from their error histories)."""
+        final = tuple(float(m.train_error_[-1]) for m in self.models)
+        first = tuple(float(m.train_error_[0]) for m in self.models)
+        finite = all(np.all(np.isfinite(m.train_error_)) for m in self.models)
+        diverged = [j for j, (a, b) in enumerate(zip(first, final)) if not b <= a]
+        if not finite:
+            msg = "training produced a non-finite error"
+        elif diverged:
+            msg = f"training error grew over the epochs for network(s) {diverged}"
+        else:
+            msg = "training converged: final RMSE " + ", ".join(f"{v:.3g}" for v in final) + " rad"
+        return TrainingReport(
+            success=finite and not diverged,
+            message=msg,
+            final_rmse=final,
+            epochs=tuple(len(m.train_error_) for m in self.models),
+        )
 
     def features(self, targets: ArrayLike) -> NDArray[np.float64]:
         """Network inputs of fingertip targets.
