@@ -24,7 +24,7 @@ _COLORS = {"thumb": "#e377c2", "index": "#2ca02c"}  # the paper's pink and green
 
 
 def workspace_overlap(
-    a: Finger, b: Finger, *, resolution: int = 400
+    a: Finger, b: Finger, *, resolution: int = 250
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Where two workspaces overlap, on a grid over both.
 
