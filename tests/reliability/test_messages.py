@@ -309,8 +309,24 @@ CLI_CASES = {
         r"the simulation diverged at t = 0 s: tau_1 = \S+ N m is above 1000 N m in magnitude",
     ),
     "Riccati integration failure": (
-        ["simulate", "--finger", "thumb", "--controller", "lqr", "--config", "riccati.toml", "--out", "out.csv"],
+        [
+            "simulate",
+            "--finger",
+            "thumb",
+            "--controller",
+            "lqr",
+            "--config",
+            "riccati.toml",
+            "--out",
+            "out.csv",
+            "--engine",
+            "scipy",
+        ],
         r"the Riccati equation of finger 'thumb' could not be integrated: Required step size",
+    ),
+    "Riccati failure on the compiled route": (
+        ["simulate", "--finger", "thumb", "--controller", "lqr", "--config", "riccati.toml", "--out", "out.csv"],
+        r"the Riccati equation of finger 'thumb' could not be solved: dense output error estimate",
     ),
     "an ANFIS option the network refuses": (
         ["train-anfis", "--finger", "thumb", "--config", "mf.toml", "--out", "m.npz"],

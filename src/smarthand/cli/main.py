@@ -19,7 +19,7 @@ import numpy as np
 import smarthand
 from smarthand._validation import SmarthandError
 from smarthand.analysis.metrics import METRIC_NAMES, tracking_metrics
-from smarthand.analysis.study import StudyResult, run_study, weight_checks
+from smarthand.analysis.study import ENGINES, StudyResult, run_study, weight_checks
 from smarthand.cli.output import atomic_directory, atomic_file, atomic_files, csv_text, json_text, uninterrupted
 from smarthand.control.controllers import CONTROLLERS
 from smarthand.kinematics.ik.base import IK_METHODS, make_ik_solver
@@ -57,7 +57,7 @@ def _scenario(path: str | None) -> Scenario:
 def _provenance(scenario: Scenario, args: argparse.Namespace) -> dict:
     """What produced an output: the command's arguments, seeds, versions and the full scenario."""
     deps = {}
-    for dist in ("numpy", "scipy", "sympy", "matplotlib", "tqdm"):
+    for dist in ("numpy", "scipy", "sympy", "matplotlib", "tqdm", "numba"):
         try:
             deps[dist] = version(dist)
         except PackageNotFoundError:
@@ -138,7 +138,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     print(f"smarthand {smarthand.__version__}: reproducing the paper's study into {out}/")
     with atomic_directory(out, force=args.force) as tmp:
-        study = run_study(scenario, ik=args.ik, progress=progress)
+        study = run_study(scenario, ik=args.ik, engine=args.engine, dt=args.dt, progress=progress)
         (tmp / "runs").mkdir()
         for key, res in study.runs.items():
             atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
@@ -173,13 +173,17 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from smarthand.simulation.closed_loop import simulate_scenario
+    from smarthand.simulation.compiled import simulate_compiled
 
     scenario = _scenario(args.config)
     _check_finger(scenario, args.finger)
     _refuse_existing(args, Path(args.out), _sidecar(Path(args.out)))
     if args.dt_out is not None and not (np.isfinite(args.dt_out) and 0 < args.dt_out <= scenario.tf - scenario.t0):
         raise SmarthandError(f"--dt-out must be in (0, {scenario.tf - scenario.t0:g}] s, got {args.dt_out}")
-    res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
+    if args.engine == "compiled":
+        res = simulate_compiled(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out, dt=args.dt)
+    else:
+        res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
     if not res.success:
         last = f"{res.t[-1]:.6g} s" if len(res.t) else "the first output sample"
         print(
@@ -415,6 +419,13 @@ def build_parser() -> argparse.ArgumentParser:
         choices=sorted(IK_METHODS),
         help="inverse kinematics of the desired motion (default: each finger's `ik` key: analytic thumb, Newton index)",
     )
+    p.add_argument(
+        "--engine",
+        choices=list(ENGINES),
+        default="compiled",
+        help="compiled: fixed-step RK4 in Numba, cached on disk (default); scipy: the adaptive reference",
+    )
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
     p.add_argument("--force", action="store_true", help="replace the output directory if it exists")
     p.set_defaults(func=cmd_reproduce)
 
@@ -425,6 +436,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt-out", type=float, help="output sampling [s] (default: simulation.dt_out = 0.01)")
     p.add_argument("--ik", choices=sorted(IK_METHODS), help="inverse kinematics of the desired motion")
     p.add_argument("--out", required=True, help="CSV file to write")
+    p.add_argument(
+        "--engine",
+        choices=list(ENGINES),
+        default="compiled",
+        help="compiled: fixed-step RK4 in Numba, cached on disk (default); scipy: the adaptive reference",
+    )
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
     p.set_defaults(func=cmd_simulate)
 

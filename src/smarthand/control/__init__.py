@@ -14,10 +14,12 @@ from smarthand.control.controllers import (
 from smarthand.control.error_response import pid_error_response, pid_overshoot_pct, pid_poles
 from smarthand.control.linearization import computed_torque, error_dynamics
 from smarthand.control.riccati import RiccatiSolution, definiteness, solve_differential_riccati
+from smarthand.control.riccati_fast import FastRiccatiSolution, solve_riccati_fast
 
 __all__ = [
     "CONTROLLERS",
     "Controller",
+    "FastRiccatiSolution",
     "FeedbackLinearized",
     "LQROuterLoop",
     "OuterLoop",
@@ -33,4 +35,5 @@ __all__ = [
     "pid_poles",
     "register_controller",
     "solve_differential_riccati",
+    "solve_riccati_fast",
 ]

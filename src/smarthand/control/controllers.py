@@ -166,12 +166,20 @@ def _pid(scenario: Scenario, finger_name: str) -> Controller:
     return FeedbackLinearized("pid", finger, PIDOuterLoop(g.kp, g.ki, g.kd, finger.n_joints), scenario.gravity)
 
 
+_RICCATI_MEMO: dict[tuple, RiccatiSolution] = {}
+
+
 def lqr_riccati(scenario: Scenario, finger_name: str) -> RiccatiSolution:
-    """The Riccati solution of one finger's LQR over the scenario's horizon."""
+    """The Riccati solution of one finger's LQR over the scenario's horizon (memoised on weights and horizon)."""
     finger = scenario.fingers[finger_name].finger
     w = scenario.lqr[finger_name]
-    A, B = error_dynamics(finger.n_joints)
-    return solve_differential_riccati(A, B, w.Q, w.R, w.F, scenario.t0, scenario.tf)
+    key = (finger.n_joints, w.Q.tobytes(), w.R.tobytes(), w.F.tobytes(), scenario.t0, scenario.tf)
+    if key not in _RICCATI_MEMO:
+        A, B = error_dynamics(finger.n_joints)
+        if len(_RICCATI_MEMO) >= 64:
+            _RICCATI_MEMO.pop(next(iter(_RICCATI_MEMO)))
+        _RICCATI_MEMO[key] = solve_differential_riccati(A, B, w.Q, w.R, w.F, scenario.t0, scenario.tf)
+    return _RICCATI_MEMO[key]
 
 
 @register_controller("lqr")

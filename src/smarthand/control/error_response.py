@@ -43,7 +43,7 @@ def pid_error_response(
     de0 = np.atleast_1d(np.asarray(de0, dtype=float))
     A = pid_error_matrix(kp, ki, kd)
     x0 = np.stack([np.zeros_like(e0), e0, de0])  # (3, n)
-    Phi = np.array([expm(A * (ti - t.flat[0])) for ti in t.ravel()]) if t.size else np.zeros((0, 3, 3))
+    Phi = expm(A * (t.ravel() - t.flat[0])[:, None, None]) if t.size else np.zeros((0, 3, 3))
     return (Phi[:, 1, :] @ x0).reshape(t.shape + e0.shape)
 
 
@@ -51,7 +51,8 @@ def pid_overshoot_pct(kp: float, ki: float, kd: float, *, horizon: float = 60.0)
     r"""Overshoot [%] of the error from :math:`e(0)=1`, :math:`\dot e(0)=0`, :math:`z(0)=0`.
 
     The largest value of :math:`-e(t)` on ``[0, horizon]``, found by a dense
-    scan refined with a bounded scalar minimisation.
+    scan (the exact propagator over a 0.01 s grid) refined with a bounded
+    scalar minimisation.
     """
     A = pid_error_matrix(kp, ki, kd)
     x0 = np.array([0.0, 1.0, 0.0])
@@ -60,7 +61,12 @@ def pid_overshoot_pct(kp: float, ki: float, kd: float, *, horizon: float = 60.0)
         return float((expm(A * t) @ x0)[1])
 
     ts = np.linspace(0.0, horizon, 6001)
-    vals = np.array([e(t) for t in ts])
+    step = expm(A * (ts[1] - ts[0]))  # one exponential, then exact propagation over the uniform grid
+    x = np.empty((len(ts), 3))
+    x[0] = x0
+    for k in range(1, len(ts)):
+        x[k] = step @ x[k - 1]
+    vals = x[:, 1]
     i = int(np.argmin(vals))
     if vals[i] >= 0:
         return 0.0

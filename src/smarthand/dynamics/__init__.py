@@ -1,5 +1,6 @@
 """Dynamics: Lagrangian equations of motion M(q) ddq + C(q, dq) + G(q) = tau (eqs. 20-23)."""
 
+from smarthand.dynamics.codegen import CompiledDynamics, clear_cache, compiled_dynamics, generate_dynamics_source
 from smarthand.dynamics.numeric import (
     STANDARD_GRAVITY,
     coriolis,
@@ -16,6 +17,10 @@ from smarthand.dynamics.symbolic import SymbolicDynamics, derive_dynamics, forma
 
 __all__ = [
     "STANDARD_GRAVITY",
+    "CompiledDynamics",
+    "clear_cache",
+    "compiled_dynamics",
+    "generate_dynamics_source",
     "SymbolicDynamics",
     "coriolis",
     "derive_dynamics",

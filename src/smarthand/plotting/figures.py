@@ -117,7 +117,9 @@ def plot_workspace(
 
 def plot_tracking(result: SimulationResult, *, title: str | None = None) -> Figure:
     """Figures 5-8: tracking errors (left) and desired vs. actual joint angles (right), in degrees."""
-    fig = Figure(figsize=(11, 4.2), layout="constrained")
+    # a fixed layout: a layout engine would draw every figure twice, and these are saved by the dozen
+    fig = Figure(figsize=(11, 4.2))
+    fig.subplots_adjust(left=0.065, right=0.985, bottom=0.12, top=0.86, wspace=0.22)
     ax_e, ax_q = fig.subplots(1, 2)
     n = result.q.shape[1]
     colors = [f"C{j}" for j in range(n)]

@@ -11,8 +11,14 @@ from smarthand.simulation.closed_loop import (
     simulate_scenario,
     validated_scenario,
 )
+from smarthand.simulation.compiled import BatchResult, BatchRun, perturbed_runs, simulate_batch, simulate_compiled
 
 __all__ = [
+    "BatchResult",
+    "BatchRun",
+    "perturbed_runs",
+    "simulate_batch",
+    "simulate_compiled",
     "SimulationDivergedError",
     "SimulationResult",
     "check_reachability",

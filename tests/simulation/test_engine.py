@@ -1,0 +1,210 @@
+"""The compiled RK4 engine against the adaptive SciPy route, its order, batches, divergence and input checks."""
+
+import numpy as np
+import pytest
+
+from smarthand import SmarthandError
+from smarthand.analysis import tracking_metrics
+from smarthand.control import CONTROLLERS, make_controller
+from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.models import Finger
+from smarthand.simulation import SimulationDivergedError, scenario_reference, simulate, simulate_scenario
+from smarthand.simulation.compiled import (
+    COMPILED_CONTROLLERS,
+    BatchRun,
+    perturbed_runs,
+    simulate_batch,
+    simulate_compiled,
+    step_grid,
+)
+from smarthand.simulation.compiled.engine import reference_table
+
+# Compiled RK4 at dt = 1 ms against DOP853 at rtol 1e-10 / atol 1e-12. The RK4 error at 1 ms is
+# ~5e-9 rad on the paper's runs (see docs/benchmarks-engine.md); the promise is 1e-6 rad.
+Q_ATOL = 1e-6  # rad
+DQ_ATOL = 1e-5  # rad/s
+TAU_RTOL = 1e-6  # relative to max |tau|
+
+FINGERS = ["thumb", "index"]
+
+
+@pytest.fixture(scope="module")
+def refs(short_paper):
+    return {f: scenario_reference(short_paper, f) for f in FINGERS}
+
+
+def test_every_registered_controller_has_a_compiled_kernel():
+    assert set(CONTROLLERS) <= set(COMPILED_CONTROLLERS)
+
+
+@pytest.mark.parametrize("controller", sorted(CONTROLLERS))
+@pytest.mark.parametrize("finger", FINGERS)
+def test_compiled_route_agrees_with_the_adaptive_route(short_paper, refs, finger, controller):
+    ref = simulate_scenario(short_paper, finger, controller, reference=refs[finger])
+    run = simulate_compiled(short_paper, finger, controller, reference=refs[finger], dt=1e-3)
+    np.testing.assert_array_equal(run.t, ref.t)
+    np.testing.assert_allclose(run.q_des, ref.q_des, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(run.dq_des, ref.dq_des, rtol=0, atol=1e-11)
+    np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=Q_ATOL)
+    np.testing.assert_allclose(run.dq, ref.dq, rtol=0, atol=DQ_ATOL)
+    np.testing.assert_allclose(run.tau, ref.tau, rtol=0, atol=TAU_RTOL * np.max(np.abs(ref.tau)))
+    assert run.success and run.finger == finger and run.controller == controller
+    assert run.nfev == 4 * 4000 + 1 and run.info["integrator"] == "rk4"
+
+
+def test_uncertain_plant_agrees_with_the_adaptive_route(short_paper, refs):
+    # The controller keeps the nominal model; the plant's masses and inertias are off by up to 30 %.
+    nominal = short_paper.fingers["index"].finger
+    plant = Finger(
+        name="index",
+        lengths=nominal.lengths,
+        masses=np.multiply(nominal.masses, [1.3, 0.8, 1.1]),
+        inertias=np.multiply(nominal.inertias, [0.7, 1.2, 1.0]),
+        com=nominal.com,
+        joint_limits=nominal.joint_limits,
+        coupling=nominal.coupling,
+    )
+    setup = short_paper.fingers["index"]
+    for controller in sorted(CONTROLLERS):
+        ctrl = make_controller(controller, short_paper, "index")
+        ref = simulate(
+            plant,
+            ctrl,
+            refs["index"],
+            t0=short_paper.t0,
+            tf=short_paper.tf,
+            q0=setup.initial_q,
+            dq0=setup.initial_dq,
+            g=short_paper.gravity,
+            dt_out=short_paper.dt_out,
+        )
+        run = simulate_compiled(short_paper, "index", controller, reference=refs["index"], plant=plant)
+        nominal_run = simulate_compiled(short_paper, "index", controller, reference=refs["index"])
+        np.testing.assert_allclose(run.q, ref.q, rtol=0, atol=Q_ATOL)
+        assert np.max(np.abs(run.q - nominal_run.q)) > 1e3 * Q_ATOL  # the uncertainty does show
+
+
+def test_rk4_error_shrinks_sixteenfold_when_the_step_halves(short_paper, refs):
+    # Successive differences q_h - q_{h/2} of a fourth-order method shrink by 2^4.
+    q = {
+        h: simulate_compiled(short_paper, "thumb", "pid", reference=refs["thumb"], dt=h, dt_out=0.02).q
+        for h in (5e-3, 2.5e-3, 1.25e-3)
+    }
+    d1 = np.max(np.abs(q[5e-3] - q[2.5e-3]))
+    d2 = np.max(np.abs(q[2.5e-3] - q[1.25e-3]))
+    assert 12.0 < d1 / d2 < 20.0
+
+
+def test_zero_order_hold_is_a_first_order_sampled_loop(short_paper, refs):
+    stage = simulate_compiled(short_paper, "thumb", "lqr", reference=refs["thumb"], dt=1e-3)
+    d = {}
+    for h in (2e-3, 1e-3):
+        zoh = simulate_compiled(short_paper, "thumb", "lqr", reference=refs["thumb"], dt=h, sampling="zoh")
+        d[h] = np.max(np.abs(zoh.q - stage.q))
+        assert zoh.info["sampling"] == "zoh"
+    assert 1.6 < d[2e-3] / d[1e-3] < 2.5
+
+
+def test_batch_equals_single_runs(short_paper, refs):
+    plant = dynamics_parameters(short_paper.fingers["thumb"].finger, g=short_paper.gravity)
+    plant[2:4] *= 1.2  # heavier links
+    runs = [BatchRun(short_paper, f, c) for f in FINGERS for c in sorted(CONTROLLERS)]
+    runs.append(BatchRun(short_paper, "thumb", "pid", plant=plant))
+    res = simulate_batch(runs, keep_trajectories=True)
+    assert res.success.all() and len(res) == len(runs)
+    assert res.values.shape == (len(runs), 7, 3)
+    for i, r in enumerate(runs):
+        single = simulate_compiled(short_paper, r.finger, r.controller, reference=refs[r.finger], plant=r.plant)
+        for name in ("q", "dq", "tau", "q_des"):
+            np.testing.assert_array_equal(getattr(res.trajectories[i], name), getattr(single, name))
+        expect = tracking_metrics(single.t, single.e, single.tau).as_dict()
+        got = res.metrics(i).as_dict()
+        for key in expect:
+            np.testing.assert_allclose(got[key], expect[key], rtol=1e-12, atol=1e-15, err_msg=key)
+    assert np.isnan(res.values[0, :, 2]).all()  # the thumb has two joints
+    np.testing.assert_array_equal(res.metric("rms_error_rad")[:, 0], res.values[:, 2, 0])
+
+
+def test_batch_without_trajectories_and_in_chunks(short_paper):
+    runs = perturbed_runs(short_paper, "thumb", "lqr", count=6, rel_std=0.2, rng=3)
+    runs += perturbed_runs(short_paper, "index", "pid", count=3, rel_std=0.2, rng=4)
+    full = simulate_batch(runs, dt=2e-3)
+    chunked = simulate_batch(runs, dt=2e-3, memory_budget=1, workers=1)  # one run per chunk, one thread
+    assert full.trajectories is None
+    np.testing.assert_array_equal(full.values, chunked.values)
+    assert len({tuple(v) for v in full.values[:6, 2, :2]}) == 6  # different plants, different errors
+
+
+def test_divergence_is_reported_not_silent(short_paper, refs):
+    with pytest.raises(SimulationDivergedError, match=r"diverged at t = 0 s: tau_1 = .* is above 1e-06 N m"):
+        simulate_compiled(short_paper, "thumb", "pid", reference=refs["thumb"], max_torque=1e-6)
+
+    def poisoned(t):
+        q, dq, ddq = refs["thumb"](t)
+        return q, dq, np.where(np.asarray(t)[..., None] > 0.5, np.nan, ddq)
+
+    with pytest.raises(SimulationDivergedError, match=r"at t = 0\.5005 s: tau_1 = nan N m is non-finite"):
+        simulate_compiled(short_paper, "thumb", "lqr", reference=poisoned)
+    # peak torques of joint 1: 0.044 N m under PID, 0.029 N m under LQR
+    runs = [BatchRun(short_paper, "thumb", "pid"), BatchRun(short_paper, "thumb", "lqr")]
+    res = simulate_batch(runs, max_torque=0.035)
+    assert not res.success[0] and "tau_1" in res.messages[0] and np.isnan(res.values[0]).all()
+    assert res.success[1] and res.messages[1] == "ok"
+
+
+def test_output_grid_is_the_scipy_routes_and_lands_on_steps():
+    g = step_grid(0.0, 1.0, dt=3e-3, dt_out=0.01)
+    np.testing.assert_allclose(np.diff(g.t_out), 0.01, rtol=1e-9)
+    np.testing.assert_array_equal(g.ts[g.out_steps], g.t_out)
+    assert g.step == pytest.approx(0.0025) and g.n_steps == 400
+    np.testing.assert_array_equal(g.stage_times[::2], g.ts)
+    odd = step_grid(0.0, 1.005, dt=1e-3, dt_out=0.01)  # a last, shorter output interval
+    assert odd.t_out[-1] == 1.005 and odd.ts[-1] == 1.005 and np.all(np.diff(odd.ts) <= 1e-3 + 1e-15)
+
+
+def test_reference_table_reproduces_the_joint_reference(refs):
+    t = np.linspace(-0.1, 4.1, 1001)
+    table = reference_table(refs["index"], t, 3)
+    for k, arr in enumerate(refs["index"](t)):
+        np.testing.assert_allclose(table[:, k], arr, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(arr))))
+
+
+def test_kernel_cache_follows_the_kernel_code_and_the_model(tmp_path, monkeypatch):
+    from smarthand.dynamics import codegen
+    from smarthand.simulation.compiled import engine
+
+    monkeypatch.setenv("SMARTHAND_CACHE_DIR", str(tmp_path))
+    first = engine.kernels.__wrapped__(2)
+    assert engine.kernels.__wrapped__(2).__name__ == first.__name__  # same code: the same cached module
+    source = engine._kernel_source()
+    monkeypatch.setattr(engine, "_kernel_source", lambda: source + "\n# a change to the loop\n")
+    changed = engine.kernels.__wrapped__(2)
+    assert changed.__name__ != first.__name__
+    monkeypatch.undo()
+    monkeypatch.setenv("SMARTHAND_CACHE_DIR", str(tmp_path))
+    monkeypatch.setattr(codegen, "CODEGEN_VERSION", codegen.CODEGEN_VERSION + 1)
+    codegen.compiled_dynamics.cache_clear()
+    try:
+        regenerated = engine.kernels.__wrapped__(2)  # new dynamics key: new dynamics module, new kernels
+        assert regenerated.__name__ not in (first.__name__, changed.__name__)
+    finally:
+        codegen.compiled_dynamics.cache_clear()
+
+
+def test_input_errors_name_the_argument(short_paper):
+    with pytest.raises(SmarthandError, match=r"`controller` must be one of \['lqr', 'pid'\].* got 'mpc'"):
+        simulate_compiled(short_paper, "thumb", "mpc")
+    with pytest.raises(SmarthandError, match=r"`finger` must be one of \['index', 'thumb'\], got 'pinky'"):
+        simulate_compiled(short_paper, "pinky", "pid")
+    with pytest.raises(SmarthandError, match=r"`sampling` must be one of \['stage', 'zoh'\], got 'foh'"):
+        simulate_compiled(short_paper, "thumb", "pid", sampling="foh")
+    with pytest.raises(SmarthandError, match=r"`dt` must be a positive number \[s\], got -0.001"):
+        simulate_compiled(short_paper, "thumb", "pid", dt=-1e-3)
+    with pytest.raises(SmarthandError, match=r"`dt` must give at most 2e\+06 RK4 steps over \[t0, tf\]"):
+        simulate_compiled(short_paper, "thumb", "pid", dt=1e-7)
+    with pytest.raises(SmarthandError, match=r"`plant` must have shape \(9,\)"):
+        simulate_compiled(short_paper, "thumb", "pid", plant=np.ones(5))
+    with pytest.raises(SmarthandError, match=r"`runs\[0\]` must be a BatchRun or a tuple"):
+        simulate_batch(["thumb"])
+    with pytest.raises(SmarthandError, match="`workers` must be an integer in"):
+        simulate_batch([BatchRun(short_paper, "thumb", "pid")], workers=0)
