@@ -14,7 +14,6 @@ from smarthand.control.error_response import pid_overshoot_pct, pid_poles
 from smarthand.control.riccati import definiteness
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.closed_loop import SimulationResult, scenario_reference, simulate_scenario
-from smarthand.simulation.compiled import lqr_riccati_fast, simulate_compiled
 
 #: Simulation routes of a study: the compiled fixed-step engine, or the adaptive SciPy reference.
 ENGINES = ("compiled", "scipy")
@@ -105,6 +104,9 @@ def run_study(
     progress : callable, optional
         Called as ``progress(key, result)`` after each run.
     """
+    # imported here: the compiled engine's batch reports these metrics, so it imports this package
+    from smarthand.simulation.compiled import lqr_riccati_fast, simulate_compiled
+
     if engine not in ENGINES:
         raise SmarthandError(f"`engine` must be one of {list(ENGINES)}, got {engine!r}")
     fingers = list(scenario.fingers) if fingers is None else list(fingers)
