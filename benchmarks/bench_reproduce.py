@@ -2,11 +2,8 @@
 
 Six subprocesses, each a fresh Python:
 
-* ``smarthand reproduce`` as it is (adaptive SciPy route: DOP853, rtol 1e-10), cold then warm;
-* the proposed compiled reproduce: the same command with the study's runs made
-  by `simulate_compiled` (RK4, 1 ms step) — emulated by substituting
-  `smarthand.analysis.study.simulate_scenario` before the CLI starts —
-  cold then warm;
+* ``smarthand reproduce --engine scipy`` (adaptive SciPy route: DOP853, rtol 1e-10), cold then warm;
+* ``smarthand reproduce`` (the compiled engine, RK4 at 1 ms, the default), cold then warm;
 * both again, warm, with one BLAS thread (``OPENBLAS_NUM_THREADS=1``): on a
   busy machine, BLAS thread wake-ups make SciPy's small-matrix calls slow
   (the 6 000 3 x 3 ``expm`` calls of the PID overshoot check take seconds).
@@ -29,7 +26,6 @@ import os
 import subprocess
 import sys
 import tempfile
-import textwrap
 import time
 from pathlib import Path
 
@@ -38,26 +34,10 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from _common import Row, machine  # noqa: E402
 
-#: How `smarthand reproduce` would run on the compiled engine (see docs/benchmarks-engine.md for the proposed patch).
-COMPILED_SHIM = textwrap.dedent(
-    """
-    import sys
-    import smarthand.analysis.study as study
-    from smarthand.simulation.compiled import simulate_compiled
-
-    def simulate_scenario(scenario, finger_name, controller_name, *, reference=None, ik=None, dt_out=None):
-        return simulate_compiled(scenario, finger_name, controller_name, reference=reference, ik=ik, dt_out=dt_out)
-
-    study.simulate_scenario = simulate_scenario
-    from smarthand.cli.main import main
-    sys.exit(main(sys.argv[1:]))
-    """
-)
-
 
 def _reproduce(out: Path, env: dict[str, str], *, compiled: bool) -> float:
-    cmd = [sys.executable, "-c", COMPILED_SHIM] if compiled else [sys.executable, "-m", "smarthand"]
-    cmd += ["reproduce", "--out", str(out), "--force"]
+    cmd = [sys.executable, "-m", "smarthand", "reproduce", "--out", str(out), "--force"]
+    cmd += ["--engine", "compiled" if compiled else "scipy"]
     start = time.perf_counter()
     proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
     elapsed = time.perf_counter() - start
@@ -108,7 +88,7 @@ def run(quick: bool = False) -> list[Row]:
                 "s",
                 f"<= {target:g} s",
                 met=times["compiled", state] <= target,
-                baseline_name=f"reproduce today (SciPy), {state}",
+                baseline_name=f"reproduce --engine scipy, {state}",
                 baseline=times["scipy", state],
                 note=f"compiled runs within {worst:.1e} rad of the SciPy runs (all {len(diffs)} runs)",
             )
@@ -120,7 +100,7 @@ def run(quick: bool = False) -> list[Row]:
             "s",
             "<= 5 s",
             met=times["compiled", "warm1"] <= 5.0,
-            baseline_name="reproduce today (SciPy), warm, 1 BLAS thread",
+            baseline_name="reproduce --engine scipy, warm, 1 BLAS thread",
             baseline=times["scipy", "warm1"],
             note="diagnosis: what is left without BLAS thread wake-ups (figures, IK and ANFIS, imports)",
         )

@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from numpy.polynomial import polynomial as npoly
 
 from smarthand import SmarthandError, default_scenario
-from smarthand.trajectory import CubicTrajectory, cubic_coefficients, cubic_trajectory
+from smarthand.trajectory import cubic_coefficients, cubic_trajectory
 
 #: Boundary conditions hold to this error relative to the size of the boundary data (positions, and
 #: velocities times the duration); eqs. 1-3 hold to it relative to the size of the terms summed,
@@ -69,11 +69,17 @@ def test_cubic_is_eqs_1_to_3_with_A_equal_T_inverse_P(data, s):
     cond = np.linalg.cond(_T(t0, tf))
     np.testing.assert_allclose(A, A_ref, rtol=0, atol=1e-14 * cond * max(1.0, np.abs(P).max()))
     t = t0 + s * dur
-    p, v, a = CubicTrajectory(A, t0, tf).evaluate(t)
+    p, v, a = cubic_trajectory(t0, p0, v0, tf, pf, vf).evaluate(t)  # evaluated in t - t0: the same polynomial
     A0, A1, A2, A3 = A
-    np.testing.assert_array_less(np.abs(p - (A0 + A1 * t + A2 * t**2 + A3 * t**3)), RTOL * _scale(A, t))  # eq. 1
-    np.testing.assert_array_less(np.abs(v - (A1 + 2 * A2 * t + 3 * A3 * t**2)), RTOL * _scale(A, t, 1))  # eq. 2
-    np.testing.assert_array_less(np.abs(a - (2 * A2 + 6 * A3 * t)), RTOL * _scale(A, t, 2))  # eq. 3
+    # evaluated in t - t0, the round-off scales with the boundary data as well as with eq. 1's terms
+    data_scale = np.abs(P).max() * np.array([1.0, 1.0 / dur, 1.0 / dur**2])
+    np.testing.assert_array_less(
+        np.abs(p - (A0 + A1 * t + A2 * t**2 + A3 * t**3)), RTOL * (_scale(A, t) + data_scale[0])
+    )  # eq. 1
+    np.testing.assert_array_less(
+        np.abs(v - (A1 + 2 * A2 * t + 3 * A3 * t**2)), RTOL * (_scale(A, t, 1) + data_scale[1])
+    )  # eq. 2
+    np.testing.assert_array_less(np.abs(a - (2 * A2 + 6 * A3 * t)), RTOL * (_scale(A, t, 2) + data_scale[2]))  # eq. 3
 
 
 def test_rest_to_rest_closed_form():

@@ -464,8 +464,12 @@ def _ik(ck: _Checker, ik_raw: dict[str, Any]) -> tuple[str, dict[str, dict[str, 
             kind, arg = _IK_OPTIONS.get(key, ("any", None))
             if kind == "int":
                 value = ck.integer(value, where, minimum=arg)
-            elif kind == "ints" and isinstance(value, list) and value:
+            elif kind == "ints" and isinstance(value, list) and 1 <= len(value) <= 2:
                 value = tuple(ck.integer(v, f"{where}[{k}]", minimum=arg) for k, v in enumerate(value))
+            elif kind == "ints" and isinstance(value, list):
+                ck.fail(
+                    where, f"must be an integer >= {arg} or a list of one per input (2 inputs), got {_short(value)}"
+                )
             elif kind == "ints":
                 value = (ck.integer(value, where, minimum=arg),)
             elif kind == "choice":

@@ -290,9 +290,11 @@ def validated_scenario(path: str | None = None) -> Scenario:
         scenario = default_scenario() if path is None else load_scenario(path)
     except ScenarioError as exc:
         d = exc.draft
-        extra = [] if d is None else reachability_errors(d["fingers"], d["t0"], d["tf"], d["hybrid_ik"])
+        with np.errstate(all="ignore"):  # absurd sizes are reported by key below, not as NumPy warnings
+            extra = [] if d is None else reachability_errors(d["fingers"], d["t0"], d["tf"], d["hybrid_ik"])
         raise ScenarioError(exc.errors + extra) from None
-    check_reachability(scenario)
+    with np.errstate(all="ignore"):
+        check_reachability(scenario)
     return scenario
 
 

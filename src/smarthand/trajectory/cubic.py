@@ -12,6 +12,16 @@ from smarthand._validation import SmarthandError, as_array
 __all__ = ["CubicTrajectory", "cubic_coefficients", "cubic_trajectory"]
 
 
+def _span(t0: float, tf: float) -> tuple[float, float]:
+    try:
+        t0, tf = float(t0), float(tf)
+    except (TypeError, ValueError):
+        raise SmarthandError(f"`t0` and `tf` must be numbers [s], got {t0!r} and {tf!r}") from None
+    if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
+        raise SmarthandError(f"`tf` must be a finite time greater than `t0` = {t0}, got {tf}")
+    return t0, tf
+
+
 def cubic_coefficients(
     t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike
 ) -> NDArray[np.float64]:
@@ -30,12 +40,7 @@ def cubic_coefficients(
     A : ndarray, shape (4, d)
         ``A[k]`` multiplies :math:`t^k` (eq. 1).
     """
-    try:
-        t0, tf = float(t0), float(tf)
-    except (TypeError, ValueError):
-        raise SmarthandError(f"`t0` and `tf` must be numbers [s], got {t0!r} and {tf!r}") from None
-    if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
-        raise SmarthandError(f"`tf` must be a finite time greater than `t0` = {t0}, got {tf}")
+    t0, tf = _span(t0, tf)
     p0 = as_array(np.atleast_1d(as_array(p0, "p0")), "p0", (None,))
     d = p0.shape[0]
     P = np.vstack(
@@ -64,12 +69,15 @@ def cubic_coefficients(
 
 @dataclass(frozen=True)
 class CubicTrajectory:
-    """A cubic in time for each coordinate: position, velocity and acceleration (eqs. 1-3).
+    r"""A cubic in time for each coordinate: position, velocity and acceleration (eqs. 1-3).
 
     Attributes
     ----------
     coefficients : ndarray, shape (4, d)
-        From `cubic_coefficients`.
+        ``A[k]`` multiplies :math:`(t - t_0)^k`: the cubic of eqs. 1-7 written
+        in the time since the start, which keeps full precision however late
+        the motion starts. For the paper's :math:`t_0 = 0` these are eq. 1's
+        :math:`A_0 \dots A_3`.
     t0, tf : float
         Time span [s]; outside it the trajectory holds its end points at rest.
     """
@@ -85,7 +93,7 @@ class CubicTrajectory:
         ``[t0, tf]`` and velocity and acceleration are zero outside it.
         """
         t = np.asarray(t, dtype=float)
-        tc = np.clip(t, self.t0, self.tf)[..., None]
+        tc = (np.clip(t, self.t0, self.tf) - self.t0)[..., None]
         inside = ((t >= self.t0) & (t <= self.tf))[..., None]
         A0, A1, A2, A3 = self.coefficients
         p = A0 + tc * (A1 + tc * (A2 + tc * A3))
@@ -97,5 +105,6 @@ class CubicTrajectory:
 def cubic_trajectory(
     t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike
 ) -> CubicTrajectory:
-    """The cubic trajectory through ``(t0, p0, v0)`` and ``(tf, pf, vf)`` (eqs. 1-7)."""
-    return CubicTrajectory(cubic_coefficients(t0, p0, v0, tf, pf, vf), float(t0), float(tf))
+    """The cubic trajectory through ``(t0, p0, v0)`` and ``(tf, pf, vf)`` (eqs. 1-7), in ``t - t0``."""
+    t0, tf = _span(t0, tf)
+    return CubicTrajectory(cubic_coefficients(0.0, p0, v0, float(tf) - float(t0), pf, vf), float(t0), float(tf))
