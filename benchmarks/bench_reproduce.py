@@ -6,7 +6,7 @@ Six subprocesses, each a fresh Python:
 * ``smarthand reproduce`` (the compiled engine, RK4 at 1 ms, the default), cold then warm;
 * both again, warm, with one BLAS thread (``OPENBLAS_NUM_THREADS=1``): on a
   busy machine, BLAS thread wake-ups make SciPy's small-matrix calls slow
-  (the 6 000 3 x 3 ``expm`` calls of the PID overshoot check take seconds).
+  (diagnosis row).
 
 "Cold" points ``SMARTHAND_CACHE_DIR`` and ``NUMBA_CACHE_DIR`` at empty
 temporary directories (no generated module, no machine code; Python's own
