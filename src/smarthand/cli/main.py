@@ -406,6 +406,16 @@ def cmd_config_show(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_engine_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--engine",
+        choices=list(ENGINES),
+        default="compiled",
+        help="compiled: fixed-step RK4 in Numba, cached on disk (default); scipy: the adaptive reference",
+    )
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="smarthand", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"smarthand {smarthand.__version__}")
@@ -419,13 +429,7 @@ def build_parser() -> argparse.ArgumentParser:
         choices=sorted(IK_METHODS),
         help="inverse kinematics of the desired motion (default: each finger's `ik` key: analytic thumb, Newton index)",
     )
-    p.add_argument(
-        "--engine",
-        choices=list(ENGINES),
-        default="compiled",
-        help="compiled: fixed-step RK4 in Numba, cached on disk (default); scipy: the adaptive reference",
-    )
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
+    _add_engine_arguments(p)
     p.add_argument("--force", action="store_true", help="replace the output directory if it exists")
     p.set_defaults(func=cmd_reproduce)
 
@@ -436,13 +440,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--dt-out", type=float, help="output sampling [s] (default: simulation.dt_out = 0.01)")
     p.add_argument("--ik", choices=sorted(IK_METHODS), help="inverse kinematics of the desired motion")
     p.add_argument("--out", required=True, help="CSV file to write")
-    p.add_argument(
-        "--engine",
-        choices=list(ENGINES),
-        default="compiled",
-        help="compiled: fixed-step RK4 in Numba, cached on disk (default); scipy: the adaptive reference",
-    )
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
+    _add_engine_arguments(p)
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
     p.set_defaults(func=cmd_simulate)
 

@@ -6,7 +6,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
-from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, IKResult, make_result, register_ik_method
 from smarthand.models.finger import Finger
 
 __all__ = ["AnalyticIK", "two_link_elbow_up"]
@@ -51,4 +51,10 @@ class AnalyticIK:
         self.tolerance = tolerance
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
-        return make_result(self.finger, targets, two_link_elbow_up(self.finger, targets), self.name, self.tolerance)
+        q = two_link_elbow_up(self.finger, targets)
+        # next to the straight finger eq. 10's arccos loses digits (~1e-8 rad): an angle nominally
+        # outside a limit by less than LIMIT_SLACK is put on it, then judged on its true position error
+        lim = self.finger.limits_array
+        near = (q >= lim[:, 0] - LIMIT_SLACK) & (q <= lim[:, 1] + LIMIT_SLACK)
+        q = np.where(near, np.clip(q, lim[:, 0], lim[:, 1]), q)
+        return make_result(self.finger, targets, q, self.name, self.tolerance)

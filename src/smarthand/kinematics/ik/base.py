@@ -17,6 +17,9 @@ __all__ = ["IKResult", "IKSolver", "IK_METHODS", "register_ik_method", "make_ik_
 
 #: A solution counts as reaching its target when the fingertip lands within this distance [m].
 POSITION_TOLERANCE = 1e-9
+#: How far outside a joint limit [rad] an exact method's solution may be put back onto it: at the
+#: straight-finger boundary (a singular configuration) its angles carry ~1e-8 rad of round-off.
+LIMIT_SLACK = 1e-6
 
 
 @dataclass(frozen=True)

@@ -15,13 +15,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smarthand.kinematics.forward import coupled_jacobian, forward_kinematics
-from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, IKResult, make_result, register_ik_method
 from smarthand.models.finger import Finger
 
 __all__ = ["NewtonIK", "newton_solve"]
-
-#: How far outside the joint box [rad] a converged solution may be clipped back onto it.
-LIMIT_SLACK = 1e-6
 
 
 def newton_solve(
