@@ -47,15 +47,15 @@ def cubic_coefficients(
         [p0]
         + [as_array(np.atleast_1d(as_array(v, name)), name, (d,)) for v, name in ((v0, "v0"), (pf, "pf"), (vf, "vf"))]
     )
-    T = np.array(
-        [
-            [1.0, t0, t0**2, t0**3],
-            [0.0, 1.0, 2 * t0, 3 * t0**2],
-            [1.0, tf, tf**2, tf**3],
-            [0.0, 1.0, 2 * tf, 3 * tf**2],
-        ]
-    )
     try:
+        T = np.array(
+            [
+                [1.0, t0, t0**2, t0**3],
+                [0.0, 1.0, 2 * t0, 3 * t0**2],
+                [1.0, tf, tf**2, tf**3],
+                [0.0, 1.0, 2 * tf, 3 * tf**2],
+            ]
+        )
         A = np.linalg.solve(T, P)
     except (np.linalg.LinAlgError, OverflowError):
         A = np.full((4, d), np.nan)
