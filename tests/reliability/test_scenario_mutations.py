@@ -330,7 +330,8 @@ def mutants(
         value = _get(m.mapping, path)
         kind = draw(st.sampled_from(kinds))
         where = _dotted(path)
-        if kind in ("negate", "zero", "huge", "tiny", "scale") and not _is_number(value):
+        arithmetic = _is_number(value) and not (isinstance(value, int) and abs(value) > 2**1000)  # 10**400 overflows
+        if kind in ("negate", "zero", "huge", "tiny", "scale") and not arithmetic:
             kind = "bad_value"
         if kind == "swap" and not (isinstance(value, list) and len(value) >= 2):
             kind = "bad_value"

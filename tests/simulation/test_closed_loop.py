@@ -1,11 +1,13 @@
 """Closed-loop runs against the exact linear error dynamics, and integrator convergence."""
 
+import re
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from smarthand import SmarthandError
-from smarthand.control import error_dynamics, lqr_riccati, pid_error_response
+from smarthand.control import CONTROLLERS, error_dynamics, lqr_riccati, pid_error_response
 from smarthand.models import ScenarioError, scenario_from_dict
 from smarthand.simulation import check_reachability, scenario_reference, simulate_scenario
 
@@ -81,7 +83,9 @@ def test_result_shapes_and_sampling(short_paper):
 
 
 def test_unknown_controller(paper):
-    with pytest.raises(SmarthandError, match=r"`controller` must be one of \['lqr', 'pid'\], got 'mpc'"):
+    with pytest.raises(
+        SmarthandError, match=re.escape(f"`controller` must be one of {sorted(CONTROLLERS)}, got 'mpc'")
+    ):
         simulate_scenario(paper, "thumb", "mpc")
 
 

@@ -1,5 +1,7 @@
 """The compiled RK4 engine against the adaptive SciPy route, its order, batches, divergence and input checks."""
 
+import re
+
 import numpy as np
 import pytest
 
@@ -192,7 +194,9 @@ def test_kernel_cache_follows_the_kernel_code_and_the_model(tmp_path, monkeypatc
 
 
 def test_input_errors_name_the_argument(short_paper):
-    with pytest.raises(SmarthandError, match=r"`controller` must be one of \['lqr', 'pid'\].* got 'mpc'"):
+    with pytest.raises(
+        SmarthandError, match=re.escape(f"`controller` must be one of {sorted(CONTROLLERS)}") + ".* got 'mpc'"
+    ):
         simulate_compiled(short_paper, "thumb", "mpc")
     with pytest.raises(SmarthandError, match=r"`finger` must be one of \['index', 'thumb'\], got 'pinky'"):
         simulate_compiled(short_paper, "pinky", "pid")

@@ -20,6 +20,7 @@ from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.linalg import solve_continuous_are
 
 from smarthand._validation import SmarthandError
 from smarthand.control.linearization import computed_torque, error_dynamics
@@ -31,11 +32,14 @@ __all__ = [
     "Controller",
     "OuterLoop",
     "FeedbackLinearized",
+    "GainOuterLoop",
     "PIDOuterLoop",
     "LQROuterLoop",
     "CONTROLLERS",
     "register_controller",
+    "lqr_infinite_gain",
     "lqr_riccati",
+    "pd_gain",
     "make_controller",
 ]
 
@@ -108,6 +112,20 @@ class LQROuterLoop:
 
     def input(self, t, e, de, z):
         return -self.riccati.K_at(t) @ np.concatenate([e, de])
+
+    def internal_rate(self, t, e, de, z):
+        return np.zeros(0)
+
+
+@dataclass(frozen=True)
+class GainOuterLoop:
+    r"""A constant gain, :math:`u = -K\,[e, \dot e]` (PD, infinite-time LQR)."""
+
+    K: NDArray[np.float64]
+    n_internal: int = 0
+
+    def input(self, t, e, de, z):
+        return -self.K @ np.concatenate([e, de])
 
     def internal_rate(self, t, e, de, z):
         return np.zeros(0)
@@ -189,3 +207,45 @@ def _lqr(scenario: Scenario, finger_name: str) -> Controller:
     if not ric.success:
         raise SmarthandError(f"the Riccati equation of finger {finger_name!r} could not be integrated: {ric.message}")
     return FeedbackLinearized("lqr", finger, LQROuterLoop(ric), scenario.gravity)
+
+
+def lqr_infinite_gain(scenario: Scenario, finger_name: str) -> NDArray[np.float64]:
+    """The infinite-time LQR gain :math:`K = R^{-1}B^TP` with :math:`P` from the algebraic Riccati equation.
+
+    Uses the finger's ``Q`` and ``R`` (``F`` plays no part over an infinite horizon).
+
+    Raises
+    ------
+    SmarthandError
+        If the algebraic Riccati equation has no stabilizing solution.
+    """
+    finger = scenario.fingers[finger_name].finger
+    w = scenario.lqr[finger_name]
+    A, B = error_dynamics(finger.n_joints)
+    try:
+        P = solve_continuous_are(A, B, w.Q, w.R)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise SmarthandError(
+            f"the algebraic Riccati equation of finger {finger_name!r} has no solution: {exc}"
+        ) from None
+    return np.linalg.solve(w.R, B.T @ P)
+
+
+@register_controller("lqr_inf")
+def _lqr_inf(scenario: Scenario, finger_name: str) -> Controller:
+    finger = scenario.fingers[finger_name].finger
+    return FeedbackLinearized(
+        "lqr_inf", finger, GainOuterLoop(lqr_infinite_gain(scenario, finger_name)), scenario.gravity
+    )
+
+
+def pd_gain(scenario: Scenario, finger_name: str) -> NDArray[np.float64]:
+    """The computed-torque PD as a gain on ``[e, de]``: ``[Kp I, Kd I]``, shape (n, 2n)."""
+    n = scenario.fingers[finger_name].finger.n_joints
+    return np.hstack([scenario.pd.kp * np.eye(n), scenario.pd.kd * np.eye(n)])
+
+
+@register_controller("pd")
+def _pd(scenario: Scenario, finger_name: str) -> Controller:
+    finger = scenario.fingers[finger_name].finger
+    return FeedbackLinearized("pd", finger, GainOuterLoop(pd_gain(scenario, finger_name)), scenario.gravity)

@@ -128,6 +128,8 @@ class Scenario:
     fingers : dict of str to FingerSetup
         The fingers, by name.
     pid : PIDGains
+    pd : PIDGains
+        Gains of the computed-torque PD (``ki = 0``).
     lqr : dict of str to LQRWeights
         LQR weights, by finger name.
     allow_indefinite_q : bool
@@ -154,6 +156,7 @@ class Scenario:
     atol: float
     fingers: dict[str, FingerSetup]
     pid: PIDGains
+    pd: PIDGains
     lqr: dict[str, LQRWeights]
     allow_indefinite_q: bool
     hybrid_ik: str
@@ -513,6 +516,12 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
             fingers[name] = setup
     pid_raw = raw["controllers"]["pid"]
     pid = PIDGains(*(ck.number(pid_raw[k], f"controllers.pid.{k}", nonnegative=True) for k in ("kp", "ki", "kd")))
+    pd_raw = raw["controllers"]["pd"]
+    pd = PIDGains(
+        ck.number(pd_raw["kp"], "controllers.pd.kp", nonnegative=True),
+        0.0,
+        ck.number(pd_raw["kd"], "controllers.pd.kd", nonnegative=True),
+    )
     allow, lqr = _lqr(ck, raw["controllers"]["lqr"], data, sizes)
     hybrid_ik, ik_options = _ik(ck, raw["ik"])
     figs = raw["figures"]
@@ -533,6 +542,7 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         atol=atol,
         fingers=fingers,
         pid=pid,
+        pd=pd,
         lqr=lqr,
         allow_indefinite_q=allow,
         hybrid_ik=hybrid_ik,

@@ -52,7 +52,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError, as_array
 from smarthand.analysis.metrics import METRIC_NAMES, Metrics
-from smarthand.control.controllers import CONTROLLERS
+from smarthand.control.controllers import CONTROLLERS, lqr_infinite_gain, pd_gain
 from smarthand.control.linearization import error_dynamics
 from smarthand.control.riccati_fast import FastRiccatiSolution, solve_riccati_fast
 from smarthand.dynamics.codegen import (
@@ -266,6 +266,18 @@ def _lqr_outer(scenario: Scenario, finger_name: str, grid: StepGrid) -> Compiled
     n = scenario.fingers[finger_name].finger.n_joints
     K = lqr_riccati_fast(scenario, finger_name).gain_schedule(grid.stage_times)
     return CompiledOuterLoop(K=K, K_I=np.zeros(n), n_internal=0)
+
+
+@register_compiled_controller("lqr_inf")
+def _lqr_inf_outer(scenario: Scenario, finger_name: str, grid: StepGrid) -> CompiledOuterLoop:
+    n = scenario.fingers[finger_name].finger.n_joints
+    return CompiledOuterLoop(K=lqr_infinite_gain(scenario, finger_name)[None], K_I=np.zeros(n), n_internal=0)
+
+
+@register_compiled_controller("pd")
+def _pd_outer(scenario: Scenario, finger_name: str, grid: StepGrid) -> CompiledOuterLoop:
+    n = scenario.fingers[finger_name].finger.n_joints
+    return CompiledOuterLoop(K=pd_gain(scenario, finger_name)[None], K_I=np.zeros(n), n_internal=0)
 
 
 # --- kernels and tables -------------------------------------------------------------------
