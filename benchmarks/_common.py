@@ -111,3 +111,16 @@ def markdown_table(rows: list[Row]) -> str:
         ratio = f"{r.ratio:.3g}x" if r.ratio is not None else "-"
         lines.append(f"| {r.name} | {fmt(r.figure)} {r.unit} | {r.target} | {status} | {base} | {ratio} | {r.note} |")
     return "\n".join(lines)
+
+
+def standalone(doc: str, run: Callable[[bool], list[Row]], *, quick_help: str = "fewer repeats") -> None:
+    """The command line of one benchmark file: ``--quick``, then the machine and each row."""
+    import argparse
+
+    parser = argparse.ArgumentParser(description=doc.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help=quick_help)
+    args = parser.parse_args()
+    for k, v in machine().items():
+        print(f"{k}: {v}")
+    for row in run(args.quick):
+        print(row.line())

@@ -27,7 +27,6 @@ Run::
 
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import subprocess
@@ -39,7 +38,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import Row, machine, median_time  # noqa: E402
+from _common import Row, median_time, standalone  # noqa: E402
 
 from smarthand.control import lqr_riccati, make_controller  # noqa: E402
 from smarthand.dynamics.codegen import compiled_dynamics, dynamics_parameters  # noqa: E402
@@ -361,15 +360,5 @@ def run(quick: bool = False) -> list[Row]:
     return rows
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repeats and smaller batches")
-    args = parser.parse_args()
-    for k, v in machine().items():
-        print(f"{k}: {v}")
-    for row in run(args.quick):
-        print(row.line())
-
-
 if __name__ == "__main__":
-    main()
+    standalone(__doc__, run, quick_help="fewer repeats and smaller batches")

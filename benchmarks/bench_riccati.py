@@ -15,7 +15,6 @@ Run::
 
 from __future__ import annotations
 
-import argparse
 import sys
 from pathlib import Path
 
@@ -23,7 +22,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import Row, machine, median_time  # noqa: E402
+from _common import Row, median_time, standalone  # noqa: E402
 
 from smarthand.control import error_dynamics, solve_differential_riccati  # noqa: E402
 from smarthand.control.riccati_fast import solve_riccati_fast  # noqa: E402
@@ -92,15 +91,5 @@ def run(quick: bool = False) -> list[Row]:
     ]
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="fewer repeats")
-    args = parser.parse_args()
-    for k, v in machine().items():
-        print(f"{k}: {v}")
-    for row in run(args.quick):
-        print(row.line())
-
-
 if __name__ == "__main__":
-    main()
+    standalone(__doc__, run, quick_help="fewer repeats")
