@@ -2,7 +2,7 @@
 
 Run::
 
-    python benchmarks/run.py [--quick] [--skip-reproduce] [--with-anfis] [--markdown FILE]
+    python benchmarks/run.py [--quick] [--skip-reproduce] [--skip-study] [--with-anfis] [--markdown FILE]
 
 ``--quick`` uses fewer repeats and smaller batches (a smoke test, not the
 figures to quote); ``--skip-reproduce`` leaves out the four ``smarthand
@@ -30,6 +30,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer repeats, smaller batches")
     parser.add_argument("--skip-reproduce", action="store_true", help="leave out the `smarthand reproduce` timings")
+    parser.add_argument("--skip-study", action="store_true", help="leave out the 10,000-run robustness study")
     parser.add_argument("--with-anfis", action="store_true", help="also run bench_anfis.py")
     parser.add_argument("--markdown", help="also write the table to this file")
     args = parser.parse_args()
@@ -37,6 +38,7 @@ def main() -> int:
     import bench_engine
     import bench_reproduce
     import bench_riccati
+    import bench_study
 
     info = machine()
     others_before = steal_fraction()
@@ -52,6 +54,9 @@ def main() -> int:
     if not args.skip_reproduce:
         print("== smarthand reproduce")
         rows += bench_reproduce.run(args.quick)
+    if not args.skip_study:
+        print("== robustness study")
+        rows += bench_study.run(args.quick)
     if args.with_anfis:
         print("== ANFIS (bench_anfis.py)")
         subprocess.run([sys.executable, str(HERE / "bench_anfis.py")], check=False)

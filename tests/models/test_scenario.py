@@ -174,7 +174,10 @@ BAD = [
     ({"simulaton": {}}, r"simulaton: unknown key; did you mean 'simulation'\?"),
     ({"simulation": {"tff": 1.0}}, r"simulation\.tff: unknown key; did you mean 'tf'\?"),
     ({"fingers": {"thumb": {"masess": [1, 1]}}}, r"fingers\.thumb\.masess: unknown key; did you mean 'masses'\?"),
-    ({"zzzz": 1}, r"zzzz: unknown key; expected one of \['controllers', 'figures', 'fingers', .*'simulation'\]"),
+    (
+        {"zzzz": 1},
+        r"zzzz: unknown key; expected one of \['conditions', 'controllers', 'figures', 'fingers', .*'simulation'\]",
+    ),
     ({"simulation": 3}, r"simulation: must be a table, got 3"),
     ({"fingers": {"middle": {}}}, r"fingers\.middle: unknown finger; expected one of \['index', 'thumb'\]"),
     ({"schema_version": 2}, r"schema_version: must be 1, got 2"),

@@ -28,6 +28,7 @@ import smarthand
 import smarthand.cli.main as cli
 import smarthand.cli.output as output
 from smarthand.cli.main import main
+from smarthand.cli.output import scenario_record
 from smarthand.models import load_scenario
 
 #: A short, loosely integrated study: every stage of `reproduce` runs, in a few seconds.
@@ -127,7 +128,8 @@ def test_metrics_json_records_what_produced_it(real_run, quick_config):
     for dist in ("numpy", "scipy", "sympy", "matplotlib"):
         assert data["dependencies"][dist] == version(dist)
     # the full scenario as merged over the default, not only the user's file
-    assert data["scenario"] == json.loads(json.dumps(load_scenario(quick_config).raw))
+    assert data["scenario"] == json.loads(json.dumps(scenario_record(load_scenario(quick_config).raw)))
+    assert data["scenario"]["conditions"]["actuator"]["torque_limit"] == "inf"  # as TOML writes it, not null
     assert data["scenario"]["simulation"]["tf"] == 1.0 and data["scenario"]["fingers"]["index"]["masses"]
     # the seed of the one random routine of the study (the ANFIS training set of the hybrid runs)
     assert data["scenario"]["ik"]["anfis"]["seed"] == 0

@@ -65,3 +65,12 @@ def test_anfis_option_refused_by_the_network(monkeypatch, tmp_path, capsys):
     monkeypatch.setattr(anfis.ANFISIK, "__init__", refuse)
     assert main(["train-anfis", "--finger", "thumb", "--out", str(tmp_path / "m.npz")]) == 2
     assert "smarthand: error: ik.anfis: ANFISIK() got an unexpected keyword argument" in capsys.readouterr().err
+
+
+def test_a_span_too_short_for_the_cubic_is_refused_naming_tf(tmp_path, capsys):
+    # found by the random mutations: tf = 2e-299 s makes eq. 5 singular; the refusal names simulation.tf
+    cfg = tmp_path / "tiny.toml"
+    cfg.write_text("[simulation]\ntf = 2e-299\n")
+    assert main(["simulate", "--finger", "thumb", "--controller", "pid", "--config", str(cfg), "--out", "x.csv"]) == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert lines[-1].startswith("smarthand: error: simulation.tf: the time matrix T of eq. 5 is singular")

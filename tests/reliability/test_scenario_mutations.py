@@ -468,8 +468,26 @@ POSITIVE = [
     "ik.anfis.n_mfs[[]*[]]",
     "ik.ga.popsize",
     "ik.ga.maxiter",
+    "controllers.pid_ga.popsize",
+    "controllers.pid_ga.maxiter",
+    "controllers.pid_ga.k?[[]*[]]",
 ]
-NONNEGATIVE = ["simulation.gravity", "controllers.pid.k?", "fingers.*.com[[]*[]]", "ik.*.seed"]
+NONNEGATIVE = [
+    "simulation.gravity",
+    "controllers.pid.k?",
+    "controllers.pd.k?",
+    "controllers.pid_torque.*.k?[[]*[]]",
+    "controllers.pid_ga.seed",
+    "fingers.*.com[[]*[]]",
+    "ik.*.seed",
+    "conditions.model.*",  # > -1
+    "conditions.sensor.*",
+    "conditions.disturbance.amplitude",
+    "conditions.disturbance.frequency",
+    "conditions.control.*",
+]
+#: Leaves where inf means "no limit": every other bad number is refused, and 0 and -1 too.
+UNLIMITED = ["conditions.actuator.*"]
 NOT_A_NUMBER = [NAN, INF, -INF, "x", True, {}, []]
 NOT_A_LIST = ["x", 0.5, {}, []]
 NOT_A_NAME = ["bogus", 3, NAN, [], {}, True]
@@ -487,7 +505,9 @@ def _leaf_cases() -> dict[str, list[Any]]:
             cases[key] = NOT_A_BOOL
         elif _is_number(value) and first:
             bad = list(NOT_A_NUMBER)
-            if any(fnmatch.fnmatchcase(key, pat) for pat in POSITIVE):
+            if any(fnmatch.fnmatchcase(key, pat) for pat in UNLIMITED):
+                bad = [b for b in bad if b is not INF] + [0, -1]
+            elif any(fnmatch.fnmatchcase(key, pat) for pat in POSITIVE):
                 bad += [0, -1]
             elif any(fnmatch.fnmatchcase(key, pat) for pat in NONNEGATIVE):
                 bad += [-1]

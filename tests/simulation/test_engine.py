@@ -43,7 +43,10 @@ def test_every_registered_controller_has_a_compiled_kernel():
 @pytest.mark.parametrize("finger", FINGERS)
 def test_compiled_route_agrees_with_the_adaptive_route(short_paper, refs, finger, controller):
     ref = simulate_scenario(short_paper, finger, controller, reference=refs[finger])
-    run = simulate_compiled(short_paper, finger, controller, reference=refs[finger], dt=1e-3)
+    # The model-free torque PID swings the thumb at up to 39 rad/s from its 1.56 rad initial error; RK4 needs a
+    # finer step for the same tolerance: q off by 2.8e-6, 1.5e-7, 8.4e-9 rad at 1, 0.5, 0.25 ms (fourth order).
+    dt = 2.5e-4 if controller == "pid_torque" else 1e-3
+    run = simulate_compiled(short_paper, finger, controller, reference=refs[finger], dt=dt)
     np.testing.assert_array_equal(run.t, ref.t)
     np.testing.assert_allclose(run.q_des, ref.q_des, rtol=0, atol=1e-12)
     np.testing.assert_allclose(run.dq_des, ref.dq_des, rtol=0, atol=1e-11)
@@ -51,7 +54,7 @@ def test_compiled_route_agrees_with_the_adaptive_route(short_paper, refs, finger
     np.testing.assert_allclose(run.dq, ref.dq, rtol=0, atol=DQ_ATOL)
     np.testing.assert_allclose(run.tau, ref.tau, rtol=0, atol=TAU_RTOL * np.max(np.abs(ref.tau)))
     assert run.success and run.finger == finger and run.controller == controller
-    assert run.nfev == 4 * 4000 + 1 and run.info["integrator"] == "rk4"
+    assert run.nfev == 4 * round(4.0 / dt) + 1 and run.info["integrator"] == "rk4"
 
 
 def test_uncertain_plant_agrees_with_the_adaptive_route(short_paper, refs):

@@ -8,10 +8,8 @@ per problem on standard error and exit code 2; no traceback.
 from __future__ import annotations
 
 import argparse
-import platform
 import sys
 import time
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +18,16 @@ import smarthand
 from smarthand._validation import SmarthandError
 from smarthand.analysis.metrics import METRIC_NAMES, tracking_metrics
 from smarthand.analysis.study import ENGINES, StudyResult, run_study, weight_checks
-from smarthand.cli.output import atomic_directory, atomic_file, atomic_files, csv_text, json_text, uninterrupted
+from smarthand.cli.output import (
+    atomic_directory,
+    atomic_file,
+    atomic_files,
+    csv_text,
+    json_text,
+    provenance,
+    uninterrupted,
+)
+from smarthand.cli.study import add_study_parsers
 from smarthand.control.controllers import CONTROLLERS
 from smarthand.kinematics.ik.base import IK_METHODS, make_ik_solver
 from smarthand.models.scenario import Scenario, ScenarioError, default_scenario_text
@@ -52,26 +59,6 @@ _METRIC_HEADERS = {
 
 def _scenario(path: str | None) -> Scenario:
     return validated_scenario(path)
-
-
-def _provenance(scenario: Scenario, args: argparse.Namespace) -> dict:
-    """What produced an output: the command's arguments, seeds, versions and the full scenario."""
-    deps = {}
-    for dist in ("numpy", "scipy", "sympy", "matplotlib", "tqdm", "numba"):
-        try:
-            deps[dist] = version(dist)
-        except PackageNotFoundError:
-            deps[dist] = None
-    seeds = {f"ik.{m}.seed": o["seed"] for m, o in scenario.ik_options.items() if "seed" in o}
-    return {
-        "arguments": {k: v for k, v in vars(args).items() if k != "func"},
-        "seeds": seeds,
-        "smarthand_version": smarthand.__version__,
-        "python": platform.python_version(),
-        "platform": platform.platform(),
-        "dependencies": deps,
-        "scenario": scenario.raw,
-    }
 
 
 def _file_stem(key: str) -> str:
@@ -138,7 +125,9 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
 
     print(f"smarthand {smarthand.__version__}: reproducing the paper's study into {out}/")
     with atomic_directory(out, force=args.force) as tmp:
-        study = run_study(scenario, ik=args.ik, engine=args.engine, dt=args.dt, progress=progress)
+        study = run_study(
+            scenario, controllers=scenario.compare, ik=args.ik, engine=args.engine, dt=args.dt, progress=progress
+        )
         (tmp / "runs").mkdir()
         for key, res in study.runs.items():
             atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
@@ -159,7 +148,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
             "runs": {k: m.as_dict() for k, m in study.metrics.items()},
             "checks": study.checks,
             "warnings": study.warnings,
-            **_provenance(scenario, args),
+            **provenance(scenario, args),
         }
         atomic_file(tmp / "metrics.json", json_text(payload))
         atomic_file(tmp / "metrics.md", _metrics_markdown(study, scenario))
@@ -317,7 +306,7 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
         "success": report.success,
         "message": report.message,
         "final_training_rmse_rad": list(report.final_rmse),
-        **_provenance(scenario, args),
+        **provenance(scenario, args),
     }
     try:
         solver.save(tmp)
@@ -372,7 +361,7 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
     if args.out:
         atomic_file(
             Path(args.out),
-            json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **_provenance(scenario, args)}),
+            json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **provenance(scenario, args)}),
             force=args.force,
         )
         print(f"wrote {args.out}")
@@ -393,7 +382,7 @@ def _sidecar(out: Path) -> Path:
 
 def _write_with_sidecar(out: Path, text: str, summary: dict, scenario: Scenario, args: argparse.Namespace) -> None:
     """Write `out` and, beside it, ``<out>.json`` recording what produced it."""
-    atomic_files({out: text, _sidecar(out): json_text({**summary, **_provenance(scenario, args)})})
+    atomic_files({out: text, _sidecar(out): json_text({**summary, **provenance(scenario, args)})})
 
 
 def _check_finger(scenario: Scenario, finger: str) -> None:
@@ -480,6 +469,8 @@ def build_parser() -> argparse.ArgumentParser:
     csub = p.add_subparsers(dest="config_command", required=True, metavar="ACTION")
     c = csub.add_parser("show", help="print the default scenario (the paper's Table 1) as TOML")
     c.set_defaults(func=cmd_config_show)
+
+    add_study_parsers(sub)
     return parser
 
 

@@ -2,20 +2,24 @@
 
 from __future__ import annotations
 
+import argparse
 import contextlib
 import json
 import math
 import os
+import platform
 import shutil
 import signal
 import tempfile
 import threading
 from collections.abc import Iterator
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+import smarthand
 from smarthand._validation import SmarthandError
 from smarthand.simulation.closed_loop import SimulationResult
 
@@ -26,6 +30,8 @@ __all__ = [
     "csv_text",
     "json_text",
     "OutputExistsError",
+    "provenance",
+    "scenario_record",
     "uninterrupted",
 ]
 
@@ -143,6 +149,37 @@ def csv_text(result: SimulationResult) -> str:
     lines = [",".join(cols)]
     lines += [",".join(f"{v:.17g}" for v in row) for row in data]
     return "\n".join(lines) + "\n"
+
+
+def provenance(scenario, args: argparse.Namespace) -> dict:
+    """What produced an output: the command's arguments, seeds, versions and the full scenario."""
+    deps = {}
+    for dist in ("numpy", "scipy", "sympy", "matplotlib", "tqdm", "numba", "distributed", "pyarrow"):
+        try:
+            deps[dist] = version(dist)
+        except PackageNotFoundError:
+            deps[dist] = None
+    seeds = {f"ik.{m}.seed": o["seed"] for m, o in scenario.ik_options.items() if "seed" in o}
+    return {
+        "arguments": {k: v for k, v in vars(args).items() if k != "func"},
+        "seeds": seeds,
+        "smarthand_version": smarthand.__version__,
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+        "dependencies": deps,
+        "scenario": scenario_record(scenario.raw),
+    }
+
+
+def scenario_record(raw: Any) -> Any:
+    """A scenario mapping for a JSON record: non-finite numbers (an unlimited torque) as the strings TOML writes."""
+    if isinstance(raw, dict):
+        return {k: scenario_record(v) for k, v in raw.items()}
+    if isinstance(raw, list):
+        return [scenario_record(v) for v in raw]
+    if isinstance(raw, float) and not math.isfinite(raw):
+        return str(raw)  # "inf", "-inf", "nan"
+    return raw
 
 
 def _jsonable(value: Any) -> Any:

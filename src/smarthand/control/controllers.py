@@ -10,6 +10,11 @@ linearized (`FeedbackLinearized`): they pick the outer-loop input
   :math:`\tau = M(q)(\ddot q_d + K_P e + K_I\int e + K_D\dot e) + N(q,\dot q)`;
 * ``lqr``: :math:`u = -K(t)\,[e, \dot e]` with :math:`K(t) = R^{-1}B^TP(t)`
   from the differential Riccati equation (eqs. 36-40).
+
+Beyond the paper: ``lqr_inf`` (the algebraic Riccati gain), ``pd`` (computed-torque
+PD), ``pid_ga`` (the paper's PID with gains tuned by a genetic algorithm,
+`smarthand.analysis.tuning`), all feedback linearized, and ``pid_torque``, a
+PID on the torque itself with no model (`DirectTorque`).
 """
 
 from __future__ import annotations
@@ -26,12 +31,13 @@ from smarthand._validation import SmarthandError
 from smarthand.control.linearization import computed_torque, error_dynamics
 from smarthand.control.riccati import RiccatiSolution, solve_differential_riccati
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import Scenario
+from smarthand.models.scenario import PIDGains, Scenario
 
 __all__ = [
     "Controller",
     "OuterLoop",
     "FeedbackLinearized",
+    "DirectTorque",
     "GainOuterLoop",
     "PIDOuterLoop",
     "LQROuterLoop",
@@ -40,6 +46,7 @@ __all__ = [
     "lqr_infinite_gain",
     "lqr_riccati",
     "pd_gain",
+    "pid_ga_gains",
     "make_controller",
 ]
 
@@ -85,11 +92,11 @@ class OuterLoop(Protocol):
 
 @dataclass(frozen=True)
 class PIDOuterLoop:
-    """:math:`u = -(K_P e + K_I z + K_D \\dot e)` with :math:`\\dot z = e` (diagonal gains)."""
+    """:math:`u = -(K_P e + K_I z + K_D \\dot e)` with :math:`\\dot z = e` (diagonal: scalars or per joint)."""
 
-    kp: float
-    ki: float
-    kd: float
+    kp: float | NDArray[np.float64]
+    ki: float | NDArray[np.float64]
+    kd: float | NDArray[np.float64]
     n: int
     n_internal: int = field(init=False)
 
@@ -148,6 +155,26 @@ class FeedbackLinearized:
         q_d, dq_d, ddq_d = ref
         u = self.outer.input(t, q_d - q, dq_d - dq, z)
         return computed_torque(self.finger, q, dq, ddq_d, u, g=self.g)
+
+    def internal_rate(self, t, q, dq, ref, z):
+        q_d, dq_d, _ = ref
+        return self.outer.internal_rate(t, q_d - q, dq_d - dq, z)
+
+
+@dataclass(frozen=True)
+class DirectTorque:
+    r"""A model-free controller: the outer loop's output is the torque itself, :math:`\tau = -u` [N m]."""
+
+    name: str
+    outer: OuterLoop
+
+    @property
+    def n_internal(self) -> int:
+        return self.outer.n_internal
+
+    def torque(self, t, q, dq, ref, z):
+        q_d, dq_d, _ = ref
+        return -self.outer.input(t, q_d - q, dq_d - dq, z)
 
     def internal_rate(self, t, q, dq, ref, z):
         q_d, dq_d, _ = ref
@@ -249,3 +276,27 @@ def pd_gain(scenario: Scenario, finger_name: str) -> NDArray[np.float64]:
 def _pd(scenario: Scenario, finger_name: str) -> Controller:
     finger = scenario.fingers[finger_name].finger
     return FeedbackLinearized("pd", finger, GainOuterLoop(pd_gain(scenario, finger_name)), scenario.gravity)
+
+
+@register_controller("pid_torque")
+def _pid_torque(scenario: Scenario, finger_name: str) -> Controller:
+    n = scenario.fingers[finger_name].finger.n_joints
+    g = scenario.pid_torque[finger_name]
+    return DirectTorque("pid_torque", PIDOuterLoop(*(np.asarray(v, dtype=float) for v in (g.kp, g.ki, g.kd)), n))
+
+
+def pid_ga_gains(scenario: Scenario, finger_name: str) -> PIDGains:
+    """The gains of the GA-tuned PID of one finger (tuned once per scenario, then memoised).
+
+    See `smarthand.analysis.tuning.tune_pid`; the search runs closed loops, so it lives after the simulation.
+    """
+    from smarthand.analysis.tuning import tune_pid
+
+    return tune_pid(scenario, finger_name).gains
+
+
+@register_controller("pid_ga")
+def _pid_ga(scenario: Scenario, finger_name: str) -> Controller:
+    finger = scenario.fingers[finger_name].finger
+    g = pid_ga_gains(scenario, finger_name)
+    return FeedbackLinearized("pid_ga", finger, PIDOuterLoop(g.kp, g.ki, g.kd, finger.n_joints), scenario.gravity)

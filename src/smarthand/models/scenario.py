@@ -22,6 +22,15 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
+from smarthand.models.conditions import (
+    Actuator,
+    Conditions,
+    Disturbance,
+    ModelError,
+    Sampling,
+    SensorNoise,
+    plant_finger,
+)
 from smarthand.models.finger import Finger
 
 __all__ = [
@@ -29,11 +38,15 @@ __all__ = [
     "PathSpec",
     "FingerSetup",
     "PIDGains",
+    "PIDTuning",
+    "JointGains",
     "LQRWeights",
     "Scenario",
     "default_scenario",
     "default_scenario_text",
     "load_scenario",
+    "preset_mapping",
+    "PRESETS",
     "scenario_from_dict",
 ]
 
@@ -93,6 +106,36 @@ class PIDGains:
 
 
 @dataclass(frozen=True)
+class JointGains:
+    """PID gains per joint of one finger, acting on torque [N m/rad, N m/(rad s), N m s/rad], each shape (n,)."""
+
+    kp: tuple[float, ...]
+    ki: tuple[float, ...]
+    kd: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class PIDTuning:
+    """Search of the GA-tuned PID (``pid_ga``): log-scale bounds of each gain and the search's budget.
+
+    Attributes
+    ----------
+    kp, ki, kd : tuple of float, shape (2,)
+        Lower and upper bound of each gain [1/s^2, 1/s^3, 1/s], ``0 < low < high``.
+    seed : int
+    popsize, maxiter : int
+        Population size multiplier and number of generations of `scipy.optimize.differential_evolution`.
+    """
+
+    kp: tuple[float, float]
+    ki: tuple[float, float]
+    kd: tuple[float, float]
+    seed: int
+    popsize: int
+    maxiter: int
+
+
+@dataclass(frozen=True)
 class LQRWeights:
     """Weights of the LQR cost (eq. 35) for one finger.
 
@@ -127,9 +170,16 @@ class Scenario:
         Tolerances of the adaptive reference integrator.
     fingers : dict of str to FingerSetup
         The fingers, by name.
+    compare : tuple of str
+        Controllers that ``reproduce`` runs side by side (names checked by
+        `smarthand.simulation.validated_scenario` against the registry).
     pid : PIDGains
     pd : PIDGains
         Gains of the computed-torque PD (``ki = 0``).
+    pid_torque : dict of str to JointGains
+        Per finger, the per-joint gains of the model-free PID acting on torque.
+    pid_ga : PIDTuning
+        Search of the GA-tuned PID.
     lqr : dict of str to LQRWeights
         LQR weights, by finger name.
     allow_indefinite_q : bool
@@ -144,6 +194,8 @@ class Scenario:
         Side of the square object of figure 4 [m].
     object_center : tuple of float, shape (2,)
         Centre of that object [m].
+    conditions : Conditions
+        Model error, sensor noise, actuator limits, disturbance and sampled-data control.
     raw : dict
         The full merged mapping the scenario was built from (recorded in outputs).
     """
@@ -155,14 +207,18 @@ class Scenario:
     rtol: float
     atol: float
     fingers: dict[str, FingerSetup]
+    compare: tuple[str, ...]
     pid: PIDGains
     pd: PIDGains
+    pid_torque: dict[str, JointGains]
+    pid_ga: PIDTuning
     lqr: dict[str, LQRWeights]
     allow_indefinite_q: bool
     hybrid_ik: str
     ik_options: dict[str, dict[str, Any]]
     object_side: float
     object_center: tuple[float, float]
+    conditions: Conditions
     raw: dict[str, Any]
 
 
@@ -184,14 +240,49 @@ def default_scenario() -> Scenario:
     return scenario_from_dict({})
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a TOML scenario file and merge it over the default scenario.
+#: Packaged scenario presets: the paper's (the default), and the paper's on a realistic hand.
+PRESETS = ("paper", "realistic")
+
+
+def preset_mapping(name: str) -> dict[str, Any]:
+    """The mapping a preset merges over the paper's scenario (``{}`` for ``"paper"``).
+
+    ``"realistic"`` (``data/realistic.toml``) keeps the paper's fingers and motion and sets
+    realistic conditions: encoder noise, a 0.015 N m torque limit, a rate limit, and control sampled at 1 kHz
+    with a 1 ms delay.
+    """
+    if name not in PRESETS:
+        raise ScenarioError([f"preset: must be one of {list(PRESETS)}, got {name!r}"])
+    if name == "paper":
+        return {}
+    return tomllib.loads(resources.files("smarthand.models").joinpath(f"data/{name}.toml").read_text(encoding="utf-8"))
+
+
+def _overlay(base: dict, top: dict) -> dict:
+    out = dict(base)
+    for key, value in top.items():
+        out[key] = _overlay(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> Scenario:
+    """Read a TOML scenario file and merge it over a preset (default: the paper's scenario).
+
+    Parameters
+    ----------
+    path : str or Path, optional
+        The file; None: the preset alone.
+    preset : {"paper", "realistic"}
+        See `preset_mapping`.
 
     Raises
     ------
     ScenarioError
         If the file cannot be read or parsed, or any value is invalid.
     """
+    data = preset_mapping(preset)
+    if path is None:
+        return scenario_from_dict(data)
     path = Path(path)
     try:
         text = path.read_text(encoding="utf-8")
@@ -202,10 +293,10 @@ def load_scenario(path: str | Path) -> Scenario:
             [f"scenario file {str(path)!r} is not UTF-8 text: {exc.reason} at byte {exc.start}"]
         ) from None
     try:
-        data = tomllib.loads(text)
+        user = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"scenario file {str(path)!r} is not valid TOML: {exc}"]) from None
-    return scenario_from_dict(data)
+    return scenario_from_dict(_overlay(data, user))
 
 
 def _merge(base: dict, override: dict, path: str, errors: list[str]) -> dict:
@@ -481,6 +572,67 @@ def _ik(ck: _Checker, ik_raw: dict[str, Any]) -> tuple[str, dict[str, dict[str, 
     return hybrid, options
 
 
+def _pid_gains(ck: _Checker, raw: dict[str, Any], where: str, keys: tuple[str, ...] = ("kp", "ki", "kd")) -> PIDGains:
+    values = {k: ck.number(raw[k], f"{where}.{k}", nonnegative=True) for k in keys}
+    return PIDGains(values["kp"], values.get("ki", 0.0), values["kd"])
+
+
+def _joint_gains(ck: _Checker, raw: dict[str, Any], sizes: dict[str, int]) -> dict[str, JointGains]:
+    out = {}
+    for name, n in sizes.items():
+        if n == 0:
+            continue
+        where = f"controllers.pid_torque.{name}"
+        out[name] = JointGains(
+            *(ck.vector(raw[name][k], f"{where}.{k}", n, nonnegative=True) for k in ("kp", "ki", "kd"))
+        )
+    return out
+
+
+def _pid_tuning(ck: _Checker, raw: dict[str, Any]) -> PIDTuning:
+    bounds = []
+    for k in ("kp", "ki", "kd"):
+        where = f"controllers.pid_ga.{k}"
+        lo, hi = (ck.vector(raw[k], where, 2, positive=True) + (math.nan, math.nan))[:2]
+        if lo >= hi:
+            ck.fail(where, f"must be [low, high] with low < high, got [{lo}, {hi}]")
+        bounds.append((lo, hi))
+    seed = ck.integer(raw["seed"], "controllers.pid_ga.seed", minimum=0)
+    popsize = ck.integer(raw["popsize"], "controllers.pid_ga.popsize", minimum=1)
+    maxiter = ck.integer(raw["maxiter"], "controllers.pid_ga.maxiter", minimum=1)
+    return PIDTuning(*bounds, seed=seed, popsize=popsize, maxiter=maxiter)
+
+
+_CONDITION_SECTIONS = {
+    "model": ModelError,
+    "sensor": SensorNoise,
+    "actuator": Actuator,
+    "disturbance": Disturbance,
+    "control": Sampling,
+}
+
+
+def _conditions(ck: _Checker, raw: dict[str, Any]) -> Conditions:
+    """Each leaf checked on its own (so that every bad leaf is reported), then the conditions together."""
+    parts = {}
+    n_errors = len(ck.errors)
+    for name, cls in _CONDITION_SECTIONS.items():
+        for key, value in raw[name].items():
+            try:
+                cls(**{key: value})
+            except SmarthandError as exc:
+                ck.errors.append(str(exc))
+        if len(ck.errors) == n_errors:
+            parts[name] = cls(**raw[name])
+    if len(ck.errors) > n_errors:
+        return Conditions()
+    try:
+        return Conditions(**parts)
+    except SmarthandError as exc:
+        ck.errors.append(str(exc))
+        return Conditions()
+
+
 def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     """Build a validated `Scenario` from a mapping merged over the default.
 
@@ -514,14 +666,21 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         sizes[name], setup = _finger(ck, name, f)
         if setup is not None:
             fingers[name] = setup
-    pid_raw = raw["controllers"]["pid"]
-    pid = PIDGains(*(ck.number(pid_raw[k], f"controllers.pid.{k}", nonnegative=True) for k in ("kp", "ki", "kd")))
-    pd_raw = raw["controllers"]["pd"]
-    pd = PIDGains(
-        ck.number(pd_raw["kp"], "controllers.pd.kp", nonnegative=True),
-        0.0,
-        ck.number(pd_raw["kd"], "controllers.pd.kd", nonnegative=True),
-    )
+    ctl = raw["controllers"]
+    compare = ctl["compare"]
+    if not (isinstance(compare, list) and compare and all(isinstance(c, str) for c in compare)):
+        ck.fail("controllers.compare", f"must be a non-empty list of controller names, got {_short(compare)}")
+        compare = []
+    pid = _pid_gains(ck, ctl["pid"], "controllers.pid")
+    pd = _pid_gains(ck, ctl["pd"], "controllers.pd", ("kp", "kd"))
+    pid_torque = _joint_gains(ck, ctl["pid_torque"], sizes)
+    pid_ga = _pid_tuning(ck, ctl["pid_ga"])
+    conditions = _conditions(ck, raw["conditions"])
+    for name, setup in fingers.items():  # the plant under the model error must be a finger too
+        try:
+            plant_finger(setup.finger, conditions.model)
+        except SmarthandError as exc:
+            ck.fail("conditions.model", f"makes the plant of finger {name!r} invalid: {exc}")
     allow, lqr = _lqr(ck, raw["controllers"]["lqr"], data, sizes)
     hybrid_ik, ik_options = _ik(ck, raw["ik"])
     figs = raw["figures"]
@@ -531,7 +690,7 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if ck.errors:
         time_ok = not any(e.startswith("simulation.t") for e in ck.errors)
         hybrid = hybrid_ik if isinstance(hybrid_ik, str) else "none"  # its own error is already listed
-        draft = {"t0": t0, "tf": tf, "fingers": fingers, "hybrid_ik": hybrid} if time_ok else None
+        draft = {"t0": t0, "tf": tf, "fingers": fingers, "hybrid_ik": hybrid, "compare": compare} if time_ok else None
         raise ScenarioError(ck.errors, draft=draft)
     return Scenario(
         t0=t0,
@@ -541,13 +700,17 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         rtol=rtol,
         atol=atol,
         fingers=fingers,
+        compare=tuple(compare),
         pid=pid,
         pd=pd,
+        pid_torque=pid_torque,
+        pid_ga=pid_ga,
         lqr=lqr,
         allow_indefinite_q=allow,
         hybrid_ik=hybrid_ik,
         ik_options=ik_options,
         object_side=side,
         object_center=center,
+        conditions=conditions,
         raw=raw,
     )

@@ -9,6 +9,7 @@ the integrator's dense output.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -16,13 +17,14 @@ from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
 from smarthand._validation import SmarthandError, as_array
-from smarthand.control.controllers import Controller, make_controller
+from smarthand.control.controllers import CONTROLLERS, Controller, make_controller
 from smarthand.dynamics.numeric import forward_dynamics
 from smarthand.kinematics.ik.base import IK_METHODS, IKSolver, make_ik_solver
 from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
 from smarthand.kinematics.workspace import unreachable_targets
+from smarthand.models.conditions import Disturbance, plant_finger
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import MAX_SAMPLES, FingerSetup, Scenario, ScenarioError, default_scenario, load_scenario
+from smarthand.models.scenario import MAX_SAMPLES, FingerSetup, Scenario, ScenarioError, load_scenario
 from smarthand.trajectory.cubic import cubic_trajectory
 
 __all__ = [
@@ -125,6 +127,8 @@ def simulate(
     method: str = "DOP853",
     finger_name: str | None = None,
     max_torque: float = RUNAWAY_TORQUE,
+    torque_limit: float = math.inf,
+    disturbance: Disturbance | None = None,
 ) -> SimulationResult:
     """Simulate the closed loop from ``(q0, dq0)`` over ``[t0, tf]``.
 
@@ -148,7 +152,11 @@ def simulate(
     method : str
         A `solve_ivp` method.
     max_torque : float
-        A torque of larger magnitude [N m] is treated as divergence.
+        A commanded torque of larger magnitude [N m] is treated as divergence.
+    torque_limit : float
+        The actuator saturates the commanded torque at this magnitude [N m] (``tau`` records the saturated torque).
+    disturbance : Disturbance, optional
+        A torque added to every joint's actuator torque.
 
     Returns
     -------
@@ -168,13 +176,21 @@ def simulate(
     if not dt_out > 0 or (tf - t0) / dt_out > MAX_SAMPLES:
         raise SmarthandError(f"`dt_out` must be > 0 and give at most {MAX_SAMPLES:.0e} samples [s], got {dt_out}")
     nz = controller.n_internal
+    if isinstance(torque_limit, bool) or not isinstance(torque_limit, (int, float)) or not torque_limit > 0:
+        raise SmarthandError(f"`torque_limit` must be a positive number or inf [N m], got {torque_limit!r}")
+    if disturbance is not None and not isinstance(disturbance, Disturbance):
+        raise SmarthandError(f"`disturbance` must be a Disturbance or None, got {type(disturbance).__name__}")
+    d = disturbance or Disturbance()
+
+    def dist(t: float) -> float:
+        return d.constant + d.amplitude * math.sin(2 * math.pi * d.frequency * t)
 
     def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
         q, dq, z = y[:n], y[n : 2 * n], y[2 * n :]
         ref = tuple(r for r in reference(t))
         tau = controller.torque(t, q, dq, ref, z)
         _check_health(t, q, dq, tau, max_torque)
-        ddq = forward_dynamics(finger, q, dq, tau, g=g)
+        ddq = forward_dynamics(finger, q, dq, np.clip(tau, -torque_limit, torque_limit) + dist(t), g=g)
         return np.concatenate([dq, ddq, controller.internal_rate(t, q, dq, ref, z)])
 
     steps = int(np.floor((tf - t0) / dt_out + 1e-9))
@@ -201,7 +217,7 @@ def simulate(
         dq_des=dq_des,
         q=q,
         dq=dq,
-        tau=tau.reshape(len(t_out), n),
+        tau=np.clip(tau.reshape(len(t_out), n), -torque_limit, torque_limit),
         success=bool(sol.success),
         message=str(sol.message),
         nfev=int(sol.nfev),
@@ -229,6 +245,10 @@ def reachability_errors(
         One ``"key: message"`` line per problem (empty if none).
     """
     errors = []
+    try:
+        cubic_trajectory(t0, (0.0, 0.0), (0.0, 0.0), tf, (0.0, 0.0), (0.0, 0.0))
+    except SmarthandError as exc:  # a span too short for the cubic (e.g. tf = 2e-299 s): no path can be checked
+        return [f"simulation.tf: {exc}"]
     if hybrid_ik != "none" and hybrid_ik not in IK_METHODS:
         errors.append(f"ik.hybrid: must be one of {sorted(IK_METHODS)} or 'none', got {hybrid_ik!r}")
     for name, setup in fingers.items():
@@ -268,16 +288,17 @@ def check_reachability(scenario: Scenario, *, samples: int = 201) -> None:
     ------
     ScenarioError
         Naming the key of every unreachable target (``fingers.<name>.trajectory.start``),
-        of every path that leaves the workspace part-way (``fingers.<name>.trajectory``)
-        and of every unusable IK method name.
+        of every path that leaves the workspace part-way (``fingers.<name>.trajectory``),
+        of every unusable IK method name and of every unknown controller in ``controllers.compare``.
     """
     errors = reachability_errors(scenario.fingers, scenario.t0, scenario.tf, scenario.hybrid_ik, samples=samples)
+    errors += _controller_errors(scenario.compare)
     if errors:
         raise ScenarioError(errors)
 
 
-def validated_scenario(path: str | None = None) -> Scenario:
-    """The default scenario, or `path` merged over it, validated as a whole before any work.
+def validated_scenario(path: str | None = None, *, preset: str = "paper") -> Scenario:
+    """The preset's scenario (default the paper's), or `path` merged over it, validated as a whole before any work.
 
     Every problem is reported at once: those of the file's values and, for the
     fingers that did validate, unreachable targets and paths.
@@ -287,15 +308,24 @@ def validated_scenario(path: str | None = None) -> Scenario:
     ScenarioError
     """
     try:
-        scenario = default_scenario() if path is None else load_scenario(path)
+        scenario = load_scenario(path, preset=preset)
     except ScenarioError as exc:
         d = exc.draft
         with np.errstate(all="ignore"):  # absurd sizes are reported by key below, not as NumPy warnings
             extra = [] if d is None else reachability_errors(d["fingers"], d["t0"], d["tf"], d["hybrid_ik"])
+        extra += [] if d is None else _controller_errors(d["compare"])
         raise ScenarioError(exc.errors + extra) from None
     with np.errstate(all="ignore"):
         check_reachability(scenario)
     return scenario
+
+
+def _controller_errors(names) -> list[str]:
+    return [
+        f"controllers.compare[{i}]: must be one of {sorted(CONTROLLERS)}, got {name!r}"
+        for i, name in enumerate(names)
+        if name not in CONTROLLERS
+    ]
 
 
 def scenario_ik_solver(scenario: Scenario, finger_name: str, method: str | None = None) -> IKSolver:
@@ -367,12 +397,23 @@ def simulate_scenario(
         Inverse-kinematics method of the desired trajectory; default the finger's ``ik``.
     dt_out : float, optional
         Output sampling [s]; default ``scenario.dt_out``.
+
+    The scenario's conditions apply: the plant carries its model error, the
+    actuator its torque limit, and the disturbance adds to the torque.
+    Sampled-data control (and the noise, rate limits and delays it carries)
+    is the compiled engine's (`smarthand.simulation.compiled.simulate_compiled`).
     """
+    cond = scenario.conditions
+    if cond.control.rate > 0:
+        raise SmarthandError(
+            "conditions.control.rate: sampled-data control (with its noise, rate limits and delay) is simulated "
+            f"by the compiled engine only (engine 'compiled'), got {cond.control.rate:g} Hz"
+        )
     controller = make_controller(controller_name, scenario, finger_name)
     setup = scenario.fingers[finger_name]
     ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
     return simulate(
-        setup.finger,
+        plant_finger(setup.finger, cond.model),
         controller,
         ref,
         t0=scenario.t0,
@@ -384,4 +425,6 @@ def simulate_scenario(
         rtol=scenario.rtol,
         atol=scenario.atol,
         finger_name=finger_name,
+        torque_limit=cond.actuator.torque_limit,
+        disturbance=cond.disturbance,
     )

@@ -17,8 +17,13 @@ code:
   the SciPy route integrates. With ``sampling="zoh"`` the torque is computed
   once per step from the state at the step's start and held over the step (a
   digital controller sampled every step, without computation delay; the PID
-  integral is still integrated continuously). ZOH is a different closed loop:
+  integral accumulates the sampled error). ZOH is a different closed loop:
   it converges to the continuous one only to first order in ``dt``.
+* **Realistic conditions** (`smarthand.models.conditions`, the scenario's by
+  default): sampled-data control at ``conditions.control.rate`` with a delay
+  (the step is shortened to divide the control period and the output
+  sampling), sensor noise, torque and rate limits, a disturbance torque, and
+  a plant with model error.
 * **Precomputation**: the reference :math:`q_d, \dot q_d, \ddot q_d` and the
   LQR gain :math:`K(t)` are tabulated at every stage time ``t_k, t_k + h/2, t_{k+1}``
   (the gain from `smarthand.control.riccati_fast`, exact nodes with a quintic
@@ -39,6 +44,7 @@ from __future__ import annotations
 
 import hashlib
 import math
+import threading
 import time
 import weakref
 from collections.abc import Callable, Sequence
@@ -52,7 +58,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError, as_array
 from smarthand.analysis.metrics import METRIC_NAMES, Metrics
-from smarthand.control.controllers import CONTROLLERS, lqr_infinite_gain, pd_gain
+from smarthand.control.controllers import CONTROLLERS, lqr_infinite_gain, pd_gain, pid_ga_gains
 from smarthand.control.linearization import error_dynamics
 from smarthand.control.riccati_fast import FastRiccatiSolution, solve_riccati_fast
 from smarthand.dynamics.codegen import (
@@ -63,6 +69,7 @@ from smarthand.dynamics.codegen import (
     dynamics_parameters,
 )
 from smarthand.kinematics.reference import JointReference
+from smarthand.models.conditions import Conditions, plant_finger
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.closed_loop import (
@@ -200,11 +207,15 @@ class CompiledOuterLoop:
         Diagonal integral gain [1/s^3] (zeros when ``n_internal = 0``).
     n_internal : int
         0, or ``n`` for an integral state.
+    feedback_linearized : bool
+        True: :math:`\tau = M(q)(\ddot q_d - u) + N(q, \dot q)` through the model; False: the outer loop
+        drives the torque itself, :math:`\tau = -u` (gains in N m units, no model).
     """
 
     K: NDArray[np.float64]
     K_I: NDArray[np.float64]
     n_internal: int
+    feedback_linearized: bool = True
 
 
 OuterLoopFactory = Callable[[Scenario, str, StepGrid], CompiledOuterLoop]
@@ -233,12 +244,27 @@ def _check_controller(name: str) -> None:
     )
 
 
+def _pid_loop(gains, n: int, *, feedback_linearized: bool = True) -> CompiledOuterLoop:
+    """The PID with diagonal gains (scalars: the same on every joint) as the kernel's outer loop."""
+    kp, ki, kd = (np.broadcast_to(np.asarray(v, dtype=float), (n,)) for v in (gains.kp, gains.ki, gains.kd))
+    K = np.hstack([np.diag(kp), np.diag(kd)])[None]
+    return CompiledOuterLoop(K, ki.copy(), n, feedback_linearized)
+
+
 @register_compiled_controller("pid")
 def _pid_outer(scenario: Scenario, finger_name: str, grid: StepGrid) -> CompiledOuterLoop:
+    return _pid_loop(scenario.pid, scenario.fingers[finger_name].finger.n_joints)
+
+
+@register_compiled_controller("pid_torque")
+def _pid_torque_outer(scenario: Scenario, finger_name: str, grid: StepGrid) -> CompiledOuterLoop:
     n = scenario.fingers[finger_name].finger.n_joints
-    g = scenario.pid
-    K = np.hstack([g.kp * np.eye(n), g.kd * np.eye(n)])[None]
-    return CompiledOuterLoop(K=K, K_I=np.full(n, float(g.ki)), n_internal=n)
+    return _pid_loop(scenario.pid_torque[finger_name], n, feedback_linearized=False)
+
+
+@register_compiled_controller("pid_ga")
+def _pid_ga_outer(scenario: Scenario, finger_name: str, grid: StepGrid) -> CompiledOuterLoop:
+    return _pid_loop(pid_ga_gains(scenario, finger_name), scenario.fingers[finger_name].finger.n_joints)
 
 
 _RICCATI_CACHE: dict[tuple, FastRiccatiSolution] = {}
@@ -379,6 +405,67 @@ def _divergence_message(fail: NDArray[np.float64], max_torque: float) -> str:
     return f"the simulation diverged at t = {t:.6g} s: {name}_{j + 1} = {value:.6g} {unit} is {what}"
 
 
+_N_CONDITIONS = 11
+
+
+def _condition_vector(conditions: Conditions, outer: CompiledOuterLoop) -> NDArray[np.float64]:
+    """The kernel's per-run conditions vector, shape (11,) (layout ``kernels.COND_FIELDS``)."""
+    c = conditions
+    return np.array(
+        [
+            float(outer.feedback_linearized),
+            c.control.period,
+            c.control.delay,
+            c.actuator.torque_limit,
+            c.actuator.rate_limit,
+            c.sensor.q_noise,
+            c.sensor.dq_noise,
+            c.disturbance.constant,
+            c.disturbance.amplitude,
+            c.disturbance.frequency,
+            float(c.sensor.seed),
+        ]
+    )
+
+
+def _run_step(dt: float, conditions: Conditions, dt_out: float, zoh: bool) -> float:
+    """The largest step <= `dt` that divides both the control period and `dt_out` (so that samples fall on steps).
+
+    Raises
+    ------
+    SmarthandError
+        If none of the 1000 largest steps ``period / m <= dt`` divides `dt_out`, or `sampling` "zoh" is
+        asked with a control rate.
+    """
+    dt = _check_positive(dt, "dt", "s")
+    period = conditions.control.period
+    if period <= 0:
+        return dt
+    if zoh:
+        raise SmarthandError(
+            f"`sampling` 'zoh' samples every step; it cannot be combined with conditions.control.rate = "
+            f"{conditions.control.rate:g} Hz: use sampling='stage' (the default) with the control rate"
+        )
+    first = math.ceil(period / dt - 1e-9)
+    for m in range(first, first + 1000):
+        ratio = dt_out * m / period  # output interval in steps of period / m
+        if abs(ratio - round(ratio)) <= 1e-9 * max(1.0, ratio) and round(ratio) >= 1:
+            return period / m
+    raise SmarthandError(
+        f"conditions.control.rate: no RK4 step <= {dt:g} s divides both the control period {period:g} s and the "
+        f"output sampling {dt_out:g} s; choose a rate whose period and dt_out share a divisor, got "
+        f"{conditions.control.rate:g} Hz"
+    )
+
+
+def _check_conditions(conditions: Conditions | None, scenario: Scenario, name: str) -> Conditions:
+    if conditions is None:
+        return scenario.conditions
+    if not isinstance(conditions, Conditions):
+        raise SmarthandError(f"`{name}` must be a Conditions or None, got {type(conditions).__name__}")
+    return conditions
+
+
 def _check_sampling(sampling: str) -> bool:
     if sampling not in SAMPLING_MODES:
         raise SmarthandError(f"`sampling` must be one of {list(SAMPLING_MODES)}, got {sampling!r}")
@@ -402,6 +489,7 @@ class _Prepared:
     same: bool
     zoh: bool
     max_torque: float
+    cond: NDArray[np.float64]
 
     def run(self) -> tuple:
         """``(code, q, dq, tau, e, fail)`` of one compiled run."""
@@ -422,6 +510,7 @@ class _Prepared:
             self.outer.n_internal,
             self.max_torque,
             self.zoh,
+            self.cond,
             q,
             dq,
             tau,
@@ -444,23 +533,34 @@ def _prepare(
     plant: Finger | ArrayLike | None,
     plant_gravity: float | None,
     max_torque: float,
+    conditions: Conditions | None = None,
 ) -> _Prepared:
     _check_controller(controller_name)
     zoh = _check_sampling(sampling)
     if finger_name not in scenario.fingers:
         raise SmarthandError(f"`finger` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
     max_torque = _check_positive(max_torque, "max_torque", "N m", allow_inf=True)
+    cond = _check_conditions(conditions, scenario, "conditions")
     setup = scenario.fingers[finger_name]
     n = setup.finger.n_joints
-    grid = step_grid(scenario.t0, scenario.tf, dt=dt, dt_out=dt_out or scenario.dt_out)
+    d_out = dt_out or scenario.dt_out
+    grid = step_grid(scenario.t0, scenario.tf, dt=_run_step(dt, cond, d_out, zoh), dt_out=d_out)
     ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
     table = reference_table(ref, grid.stage_times, n)
     outer = COMPILED_CONTROLLERS[controller_name](scenario, finger_name, grid)
     pm = dynamics_parameters(setup.finger, g=scenario.gravity)
     g_plant = scenario.gravity if plant_gravity is None else float(plant_gravity)
-    pp = _plant_vector(plant, setup.finger, g_plant, "plant")
+    pp = _plant_vector(_default_plant(plant, setup.finger, cond), setup.finger, g_plant, "plant")
     y0 = np.concatenate([setup.initial_q, setup.initial_dq, np.zeros(n)])
-    return _Prepared(n, grid, table, outer, y0, pp, pm, bool(np.array_equal(pp, pm)), zoh, max_torque)
+    same = bool(np.array_equal(pp, pm))
+    return _Prepared(n, grid, table, outer, y0, pp, pm, same, zoh, max_torque, _condition_vector(cond, outer))
+
+
+def _default_plant(plant, finger: Finger, conditions: Conditions):
+    """`plant` if given, else the scenario's finger under the conditions' model error (None: the model itself)."""
+    if plant is None and conditions.model.active:
+        return plant_finger(finger, conditions.model)
+    return plant
 
 
 def simulate_compiled(
@@ -476,6 +576,7 @@ def simulate_compiled(
     plant: Finger | ArrayLike | None = None,
     plant_gravity: float | None = None,
     max_torque: float = RUNAWAY_TORQUE,
+    conditions: Conditions | None = None,
 ) -> SimulationResult:
     """Run one finger of `scenario` under a registered controller with the compiled fixed-step RK4 engine.
 
@@ -498,21 +599,28 @@ def simulate_compiled(
     dt_out : float, optional
         Output sampling [s]; default ``scenario.dt_out``.
     sampling : {"stage", "zoh"}
-        Controller evaluated at every RK4 stage (continuous-time law), or once per step and held.
+        Controller evaluated at every RK4 stage (continuous-time law), or once per step and held (the
+        PID integral then accumulates the sampled error). A control rate (``conditions.control``) sets
+        its own sampling and cannot be combined with "zoh".
     plant : Finger or array_like of shape (4n + 1,), optional
         The simulated plant when it differs from the controller's model (model
         uncertainty): a `Finger`, or its parameters ``L_1..L_n, m, I, r, g``.
-        Default: the scenario's finger.
+        Default: the scenario's finger (under ``conditions.model`` error, if any).
     plant_gravity : float, optional
         Gravity of a `Finger` plant [m/s^2]; default the scenario's.
     max_torque : float
-        A torque of larger magnitude [N m] is treated as divergence.
+        A commanded torque of larger magnitude [N m] is treated as divergence.
+    conditions : Conditions, optional
+        Realistic conditions (`smarthand.models.conditions`); default the scenario's. With
+        sampled-data control the step is shortened to divide the control period; samples and
+        delays are rounded up to step times.
 
     Returns
     -------
     SimulationResult
-        ``nfev`` counts dynamics evaluations (4 per step, plus one at ``tf``);
-        ``info`` records the engine, step, number of steps and sampling.
+        ``tau`` is the actuator's torque (after limits, before the disturbance). ``nfev`` counts
+        dynamics evaluations (4 per step, plus one at ``tf``); ``info`` records the engine, step,
+        number of steps and sampling.
 
     Raises
     ------
@@ -532,6 +640,7 @@ def simulate_compiled(
         plant=plant,
         plant_gravity=plant_gravity,
         max_torque=max_torque,
+        conditions=conditions,
     )
     code, q, dq, tau, _e, fail = prep.run()
     if code != 0:
@@ -572,6 +681,8 @@ class BatchRun:
         The simulated plant if it differs from the controller's model (see `simulate_compiled`).
     ik : str, optional
         Inverse-kinematics method of the desired trajectory; default the finger's.
+    conditions : Conditions, optional
+        The run's conditions; default the scenario's.
     """
 
     scenario: Scenario
@@ -579,6 +690,7 @@ class BatchRun:
     controller: str
     plant: Finger | NDArray[np.float64] | None = None
     ik: str | None = None
+    conditions: Conditions | None = None
 
     @property
     def key(self) -> str:
@@ -678,6 +790,12 @@ def _as_run(item, i: int) -> BatchRun:
     )
 
 
+_BATCH_LOCK = threading.RLock()  # reentrant: a `pid_ga` run's factory tunes through batches of its own
+
+#: References of recent batches, by `_ref_key` (the most recent 32).
+_REFERENCES: dict[tuple, JointReference] = {}
+
+
 def _ref_key(run: BatchRun) -> tuple:
     sc = run.scenario
     setup = sc.fingers[run.finger]
@@ -699,7 +817,7 @@ def simulate_batch(
 ) -> BatchResult:
     """Run many closed loops in parallel on all cores and return their summary metrics.
 
-    Runs are grouped by number of joints and horizon; each group runs in one
+    Runs are grouped by number of joints, horizon, output sampling and step; each group runs in one
     compiled parallel loop (Numba ``prange``, one run per iteration, threads
     over the cores). References and LQR gain schedules are computed once per
     distinct finger path and LQR weights and shared by the runs that use them.
@@ -733,10 +851,12 @@ def simulate_batch(
     max_torque = _check_positive(max_torque, "max_torque", "N m", allow_inf=True)
     memory_budget = int(_check_positive(memory_budget, "memory_budget", "bytes"))
     items = [_as_run(r, i) for i, r in enumerate(runs)]
+    conds = []
     for i, r in enumerate(items):
         _check_controller(r.controller)
         if r.finger not in r.scenario.fingers:
             raise SmarthandError(f"`runs[{i}].finger` must be one of {sorted(r.scenario.fingers)}, got {r.finger!r}")
+        conds.append(_check_conditions(r.conditions, r.scenario, f"runs[{i}].conditions"))
     R = len(items)
     n_joints = np.array([r.scenario.fingers[r.finger].finger.n_joints for r in items], dtype=np.int64)
     n_max = int(n_joints.max()) if R else 0
@@ -747,8 +867,9 @@ def simulate_batch(
     groups: dict[tuple, list[int]] = {}
     for i, r in enumerate(items):
         sc = r.scenario
-        groups.setdefault((int(n_joints[i]), sc.t0, sc.tf, dt_out or sc.dt_out), []).append(i)
-    refs: dict[tuple, JointReference] = {}
+        d_out = dt_out or sc.dt_out
+        groups.setdefault((int(n_joints[i]), sc.t0, sc.tf, d_out, _run_step(dt, conds[i], d_out, zoh)), []).append(i)
+    refs = _REFERENCES  # shared by batches: a study's (or a tuning's) batches reuse their references
     previous_threads = numba.get_num_threads()
     if workers is not None:
         limit = numba.config.NUMBA_NUM_THREADS
@@ -756,15 +877,19 @@ def simulate_batch(
             raise SmarthandError(f"`workers` must be an integer in [1, {limit}], got {workers!r}")
         numba.set_num_threads(workers)
     try:
-        for (n, t0, tf, d_out), idx in groups.items():
-            grid = step_grid(t0, tf, dt=dt, dt_out=d_out)
-            for chunk in _chunks(items, idx, n, grid, memory_budget):
-                for i, ok, message, traj in _run_chunk(items, chunk, n, grid, refs, zoh, max_torque, keep_trajectories):
-                    success[i] = ok
-                    messages[i] = message
-                    values[i, :, :n] = traj[0] if ok else np.nan
-                    if trajectories is not None:
-                        trajectories[i] = traj[1]
+        # one batch at a time per process: each is parallel over the cores already, and the shared caches
+        # and Numba's thread pool are not for concurrent callers (e.g. a Dask worker with several threads)
+        with _BATCH_LOCK:
+            for (n, t0, tf, d_out, step), idx in groups.items():
+                grid = step_grid(t0, tf, dt=step, dt_out=d_out)
+                for chunk in _chunks(items, idx, n, grid, memory_budget):
+                    batch = _run_chunk(items, conds, chunk, n, grid, refs, zoh, max_torque, keep_trajectories)
+                    for i, ok, message, traj in batch:
+                        success[i] = ok
+                        messages[i] = message
+                        values[i, :, :n] = traj[0] if ok else np.nan
+                        if trajectories is not None:
+                            trajectories[i] = traj[1]
     finally:
         if workers is not None:
             numba.set_num_threads(previous_threads)
@@ -810,7 +935,7 @@ def _chunks(items: list[BatchRun], idx: list[int], n: int, grid: StepGrid, budge
         yield chunk
 
 
-def _run_chunk(items, chunk, n, grid, refs, zoh, max_torque, keep):
+def _run_chunk(items, conds, chunk, n, grid, refs, zoh, max_torque, keep):
     """Run one chunk in the parallel kernel; yields ``(i, ok, message, (metrics, trajectory))`` per run."""
     ref_rows: dict[tuple, int] = {}
     ref_list = []
@@ -827,6 +952,7 @@ def _run_chunk(items, chunk, n, grid, refs, zoh, max_torque, keep):
     same = np.empty(m, dtype=np.bool_)
     kis = np.zeros((m, n))
     nzs = np.zeros(m, dtype=np.int64)
+    cvs = np.empty((m, _N_CONDITIONS))
     for row, i in enumerate(chunk):
         r = items[i]
         sc = r.scenario
@@ -834,6 +960,8 @@ def _run_chunk(items, chunk, n, grid, refs, zoh, max_torque, keep):
         rk = _ref_key(r)
         if rk not in ref_rows:
             if rk not in refs:
+                if len(refs) >= 32:
+                    refs.pop(next(iter(refs)))
                 refs[rk] = scenario_reference(sc, r.finger, ik=r.ik)
             ref_rows[rk] = len(ref_list)
             ref_list.append(reference_table(refs[rk], grid.stage_times, n))
@@ -850,7 +978,9 @@ def _run_chunk(items, chunk, n, grid, refs, zoh, max_torque, keep):
         nzs[row] = outer.n_internal
         y0s[row, : 2 * n] = np.concatenate([setup.initial_q, setup.initial_dq])
         pms[row] = dynamics_parameters(setup.finger, g=sc.gravity)
-        pps[row] = _plant_vector(r.plant, setup.finger, sc.gravity, f"runs[{i}].plant")
+        pps[row] = _plant_vector(_default_plant(r.plant, setup.finger, conds[i]), setup.finger, sc.gravity,
+                                 f"runs[{i}].plant")  # fmt: skip
+        cvs[row] = _condition_vector(conds[i], outer)
         same[row] = bool(np.array_equal(pps[row], pms[row]))
     ref_tab = np.ascontiguousarray(np.stack(ref_list))
     K_tab = np.ascontiguousarray(np.concatenate(gain_list))
@@ -876,6 +1006,7 @@ def _run_chunk(items, chunk, n, grid, refs, zoh, max_torque, keep):
         nzs,
         max_torque,
         zoh,
+        cvs,
         keep,
         q_all,
         dq_all,

@@ -19,7 +19,11 @@ and the torque is computed through the controller's model ``pm``:
 ``ref``, shape (2N + 1, 3, n), holds :math:`q_d, \dot q_d, \ddot q_d` at the
 stage times ``t_0, t_0 + h_0/2, t_1, ...``; ``K``, shape (m, n, 2n), the gain at
 those times (``kstep = 1``) or a constant gain (``m = 1``, ``kstep = 0``).
-Failure codes: 0 none, 1 ``q``, 2 ``dq`` non-finite, 3 ``tau`` non-finite or
+With ``feedback_linearized`` off (``cond[0] = 0``) the torque is the outer loop's
+output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
+realistic conditions (see `run`): sampled-data control with a delay, sensor
+noise, torque and rate limits, and a disturbance torque added at the plant.
+Failure codes: 0 none, 1 ``q``, 2 ``dq`` non-finite, 3 commanded ``tau`` non-finite or
 above ``max_torque`` in magnitude; ``fail = [code, t, joint, value]``.
 """
 
@@ -39,22 +43,35 @@ def mass_matrix_and_bias_pair(q, dq, p, M, N, pp, Mp, Np):  # rebound likewise
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
-    """Feedback-linearized torque into `tau` from ref[i] and K[ik]; leaves the model's M(q), N(q, dq) in M, N."""
+def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
+    """The outer loop u = -K[ik] [e; de] - K_I z at ref[i], and the torque into `tau`.
+
+    With `fl` the torque is feedback linearized through the model's M(q), N(q, dq) (given in M, N):
+    tau = M (ddq_d - u) + N; otherwise it is the outer loop's output itself, tau = -u (gains in N m units).
+    """
     n = N_JOINTS
-    mass_matrix_and_bias(q, dq, pm, M, N)
     for r in range(n):
         u = 0.0
         for j in range(n):
             u -= K[ik, r, j] * (ref[i, 0, j] - q[j]) + K[ik, r, n + j] * (ref[i, 1, j] - dq[j])
         if nz > 0:
             u -= ki[r] * z[r]
-        a[r] = ref[i, 2, r] - u
+        a[r] = ref[i, 2, r] - u if fl else -u
     for r in range(n):
-        acc = N[r]
-        for j in range(n):
-            acc += M[r, j] * a[j]
-        tau[r] = acc
+        if fl:
+            acc = N[r]
+            for j in range(n):
+                acc += M[r, j] * a[j]
+            tau[r] = acc
+        else:
+            tau[r] = a[r]
+
+
+@njit(cache=True, error_model="numpy", _nrt=False)
+def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
+    """Feedback-linearized torque into `tau` from ref[i] and K[ik]; leaves the model's M(q), N(q, dq) in M, N."""
+    mass_matrix_and_bias(q, dq, pm, M, N)
+    control_law(q, dq, z, nz, ref, i, K, ik, ki, True, M, N, a, tau)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
@@ -67,19 +84,40 @@ def _fail(fail, code, t, j, value):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, q_out, dq_out, tau_out, e_out,
-               fail, kk, S, q, dq, M, N, Mp, Np, L):  # fmt: skip
+def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, cond, q_out, dq_out, tau_out,
+               e_out, fail, kk, S, q, dq, M, N, Mp, Np, L, B, Bt):  # fmt: skip
     """The RK4 loop of `run` on preallocated scratch, compiled without reference counting.
 
     One stage is written once (a loop over the four stages) so that the compiled loop stays small:
-    kk (4, ny) holds the stage derivatives, S (7, n) the vectors z, a (= ddq_d - u), tau, b, ddq, D, 1/D.
+    kk (4, ny) holds the stage derivatives, S (11, n) the vectors z, a, tau, b, ddq, D, 1/D, the measured
+    q and dq, the applied (held) torque and the sampled error; B (nb, n) and Bt (nb,) the commands in
+    flight and the times they reach the actuator.
     """
     n = N_JOINTS
     steps = ts.shape[0] - 1
     ny = 2 * n + nz
+    fl = cond[0] != 0.0
+    period = cond[1]
+    delay = cond[2]
+    lim = cond[3]
+    rate = cond[4]
+    sq = cond[5]
+    sdq = cond[6]
+    d0 = cond[7]
+    d1 = cond[8]
+    w = 2.0 * np.pi * cond[9]
+    sampled = zoh or period > 0.0
+    nb = Bt.shape[0]
+    pushed = 0  # commands issued so far
+    active = -1  # index of the command the actuator follows (-1: none yet, zero torque)
+    t_next = ts[0]
+    for j in range(n):
+        S[9, j] = 0.0
+        S[10, j] = 0.0
     o = 0
     for k in range(steps + 1):
         h = ts[k + 1] - ts[k] if k < steps else 0.0
+        tol = 1e-9 * max(h, ts[1] - ts[0])
         for st in range(4):
             if st == 0:
                 t = ts[k]
@@ -105,39 +143,56 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
             for j in range(n):
                 if not np.isfinite(dq[j]):
                     return _fail(fail, 2, t, j, dq[j])
-            hold = zoh and st > 0
-            # M, N of the controller's model pm (unless the torque is held) and Mp, Np of the plant pp
-            if hold or same:
-                mass_matrix_and_bias(q, dq, pp if hold else pm, Mp if hold else M, Np if hold else N)
+            if sampled:
+                if st == 0:
+                    if zoh or t >= t_next - tol:
+                        # sample: measure (with sensor noise), issue a command, queue it for t + delay
+                        for j in range(n):
+                            S[7, j] = q[j] + (sq * np.random.standard_normal() if sq > 0.0 else 0.0)  # noqa: NPY002
+                            S[8, j] = dq[j] + (sdq * np.random.standard_normal() if sdq > 0.0 else 0.0)  # noqa: NPY002
+                            S[10, j] = ref[i, 0, j] - S[7, j]
+                        if fl:
+                            mass_matrix_and_bias(S[7], S[8], pm, M, N)
+                        slot = pushed % nb
+                        control_law(S[7], S[8], S[0], nz, ref, i, K, i * kstep, ki, fl, M, N, S[1], B[slot])
+                        for j in range(n):
+                            if not abs(B[slot, j]) <= max_torque:
+                                return _fail(fail, 3, t, j, B[slot, j])
+                        Bt[slot] = t + delay
+                        pushed += 1
+                        while period > 0.0 and t_next <= t + tol:  # (zoh: every step)
+                            t_next += period
+                    while active + 1 < pushed and Bt[(active + 1) % nb] <= t + tol:
+                        active += 1
+                    # the actuator: towards the active command at most `rate` fast, within +-lim; held over the step
+                    for j in range(n):
+                        target = B[active % nb, j] if active >= 0 else 0.0
+                        if rate < np.inf:
+                            target = S[9, j] + min(max(target - S[9, j], -rate * h), rate * h)
+                        S[9, j] = min(max(target, -lim), lim)
+                mass_matrix_and_bias(q, dq, pp, Mp, Np)
+                for j in range(n):
+                    S[2, j] = S[9, j]
             else:
-                mass_matrix_and_bias_pair(q, dq, pm, M, N, pp, Mp, Np)
-            if not hold:
-                # controller: u = -K [e; de] - K_I z, tau = M(q) (ddq_d - u) + N(q, dq)
-                ik = i * kstep
-                for r in range(n):
-                    u = 0.0
-                    for j in range(n):
-                        u -= K[ik, r, j] * (ref[i, 0, j] - q[j]) + K[ik, r, n + j] * (ref[i, 1, j] - dq[j])
-                    if nz > 0:
-                        u -= ki[r] * S[0, r]
-                    S[1, r] = ref[i, 2, r] - u
-                for r in range(n):
-                    acc = N[r]
-                    for j in range(n):
-                        acc += M[r, j] * S[1, j]
-                    S[2, r] = acc
+                # continuous: the law at every stage, from the true state, M, N of the model and Mp, Np of the plant
+                if same:
+                    mass_matrix_and_bias(q, dq, pm, M, N)
+                    for r in range(n):
+                        Np[r] = N[r]
+                        for j in range(n):
+                            Mp[r, j] = M[r, j]
+                else:
+                    mass_matrix_and_bias_pair(q, dq, pm, M, N, pp, Mp, Np)
+                control_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, M, N, S[1], S[2])
                 for j in range(n):
                     if not abs(S[2, j]) <= max_torque:
                         return _fail(fail, 3, t, j, S[2, j])
-            # plant: M_p ddq = tau - N_p (the model's evaluation when the plant is the model)
-            if same and not hold:
-                for r in range(n):
-                    S[3, r] = S[2, r] - N[r]
-                    for j in range(n):
-                        Mp[r, j] = M[r, j]
-            else:
-                for r in range(n):
-                    S[3, r] = S[2, r] - Np[r]
+                    S[2, j] = min(max(S[2, j], -lim), lim)
+                    S[10, j] = ref[i, 0, j] - q[j]
+            # plant: M_p ddq = tau + d(t) - N_p
+            dist = d0 + d1 * np.sin(w * t) if d1 != 0.0 else d0
+            for r in range(n):
+                S[3, r] = S[2, r] + dist - Np[r]
             # LDL' solve (n small, no square roots): L unit lower triangular, D in S[5], 1/D in S[6]
             for j in range(n):
                 d = Mp[j, j]
@@ -164,7 +219,7 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 kk[st, j] = dq[j]
                 kk[st, n + j] = S[4, j]
             for j in range(nz):
-                kk[st, 2 * n + j] = ref[i, 0, j] - q[j]
+                kk[st, 2 * n + j] = S[10, j]
             if st == 0:
                 if o < out_steps.shape[0] and out_steps[o] == k:
                     for j in range(n):
@@ -180,20 +235,39 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
     return 0
 
 
+#: Layout of the per-run conditions vector `cond` (see `run`).
+COND_FIELDS = ("feedback_linearized", "period", "delay", "torque_limit", "rate_limit", "q_noise", "dq_noise",
+               "disturbance", "disturbance_amplitude", "disturbance_frequency", "seed")  # fmt: skip
+
+
 @njit(cache=True, error_model="numpy")
-def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, q_out, dq_out, tau_out, e_out, fail):
+def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, cond, q_out, dq_out, tau_out, e_out,
+        fail):  # fmt: skip
     """Integrate the closed loop with classical RK4 on the step grid `ts`, shape (N + 1,).
 
-    Records q, dq, tau and e = q_d - q at the steps `out_steps` (increasing, ending at N) into the
-    ``*_out`` arrays, shape (len(out_steps), n). With `zoh`, the torque is computed once per step, at
-    its start, and held; otherwise at every stage (the continuous-time law). Returns the failure code.
+    Records q, dq, the applied tau and e = q_d - q at the steps `out_steps` (increasing, ending at N) into
+    the ``*_out`` arrays, shape (len(out_steps), n). `cond`, shape (len(COND_FIELDS),), holds the run's
+    conditions in the order of `COND_FIELDS`: whether the torque is feedback linearized, the control
+    period [s] (0: the law is evaluated at every stage, a continuous-time controller), the delay from
+    sample to actuator [s], the torque limit [N m] and rate limit [N m/s] (inf: none), the standard
+    deviations of the noise on the measured q [rad] and dq [rad/s], the disturbance torque
+    d(t) = d_0 + A sin(2 pi f t) on every joint [N m, N m, Hz], and the seed of the noise. With `zoh`,
+    the control period is the step. Sampled control measures (q, dq) at step starts, computes the
+    command, and the actuator follows the command whose delay has elapsed, rate-limited and
+    saturated, held over each step. Returns the failure code.
     """
     n = q_out.shape[1]
     ny = 2 * n + nz
     y = y0[:ny].copy()
-    return _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, q_out, dq_out, tau_out,
-                      e_out, fail, np.zeros((4, ny)), np.zeros((7, n)), np.zeros(n), np.zeros(n), np.zeros((n, n)),
-                      np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)))  # fmt: skip
+    # at most one sample per step: at most delay / (shortest step) + 1 commands wait while one acts
+    nb = min(int(cond[2] / np.min(ts[1:] - ts[:-1]) + 1e-9) + 3, ts.shape[0] + 2) if (zoh or cond[1] > 0.0) else 1
+    if cond[5] > 0.0 or cond[6] > 0.0:
+        # Numba's compiled generator: one state per thread, seeded here, so a run's noise is its seed's alone
+        np.random.seed(np.uint32(cond[10]))  # noqa: NPY002 (Numba compiles only the legacy API)
+    return _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, cond, q_out, dq_out,
+                      tau_out, e_out, fail, np.zeros((4, ny)), np.zeros((11, n)), np.zeros(n), np.zeros(n),
+                      np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)),
+                      np.zeros((nb, n)), np.zeros(nb))  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -262,7 +336,7 @@ def metrics(t, e, tau, out):
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(
     ts, out_steps, t_out, y0s, pps, pms, same, ref_tab, ref_idx, K_tab, K_off, K_step, kis, nzs, max_torque, zoh,
-    keep, q_all, dq_all, tau_all, metrics_out, fails,
+    conds, keep, q_all, dq_all, tau_all, metrics_out, fails,
 ):  # fmt: skip
     """`run` for every row of the per-run arrays, in parallel over runs, with metrics into metrics_out (R, 7, n).
 
@@ -287,7 +361,7 @@ def run_batch(
         e_out = np.empty((n_out, n))
         code = run(
             ts, out_steps, y0s[r], pps[r], pms[r], same[r], ref_tab[ref_idx[r]], K, K_step[r], kis[r], nzs[r],
-            max_torque, zoh, q_out, dq_out, tau_out, e_out, fails[r],
+            max_torque, zoh, conds[r], q_out, dq_out, tau_out, e_out, fails[r],
         )  # fmt: skip
         if code == 0:
             metrics(t_out, e_out, tau_out, metrics_out[r])

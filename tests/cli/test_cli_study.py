@@ -1,0 +1,143 @@
+"""``smarthand study robustness`` and ``smarthand study sweep``: what they write, and clean refusals."""
+
+import csv
+import json
+import re
+
+import numpy as np
+import pytest
+
+from smarthand.cli.main import main
+
+
+def read_csv(path):
+    with open(path, newline="") as fh:
+        return list(csv.DictReader(fh))
+
+
+def short_config(tmp_path, extra=""):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[simulation]\ntf = 1.0\n" + extra)
+    return str(cfg)
+
+
+def test_robustness_writes_tables_summary_and_figures(tmp_path, capsys):
+    out = tmp_path / "study"
+    code = main(
+        ["study", "robustness", "--n", "3", "--controllers", "pid,lqr_inf", "--duration", "1", "--duration", "0.5"]
+        + ["--config", short_config(tmp_path), "--out", str(out), "--seed", "4"]
+    )
+    assert code == 0
+    captured = capsys.readouterr()
+    assert "robustness" in captured.err and "24/24" in captured.err  # the progress bar (with its ETA) on stderr
+    names = {p.name for p in out.iterdir()}
+    assert names == {
+        "results.csv",
+        "summary.csv",
+        "summary.md",
+        "study.json",
+        "box_1s.png",
+        "box_0.5s.png",
+        "worst_1s.png",
+        "worst_0.5s.png",
+    }
+    rows = read_csv(out / "results.csv")
+    assert len(rows) == 2 * 2 * 3 * 5  # durations x controllers x runs x joints (2 + 3)
+    assert {r["controller"] for r in rows} == {"pid", "lqr_inf"} and all(r["success"] == "true" for r in rows)
+    assert all(0.8 <= float(r["mass_factor"]) <= 1.2 for r in rows)
+    summary = read_csv(out / "summary.csv")
+    assert len(summary) == 2 * 2 * 2 and all(s["failed"] == "0" for s in summary)
+    record = json.loads((out / "study.json").read_text())
+    assert record["n_simulations"] == 24 and record["arguments"]["seed"] == 4 and len(record["noise_seeds"]) == 3
+    assert "| duration_s | controller | finger |" in captured.out
+
+
+def test_robustness_parquet_reads_back_as_the_csv(tmp_path):
+    import pyarrow.parquet as pq
+
+    args = ["study", "robustness", "--n", "2", "--controllers", "pd", "--fingers", "thumb"]
+    args += ["--config", short_config(tmp_path)]
+    assert main(args + ["--out", str(tmp_path / "a")]) == 0
+    assert main(args + ["--out", str(tmp_path / "b"), "--format", "parquet"]) == 0
+    rows = read_csv(tmp_path / "a" / "results.csv")
+    table = pq.read_table(tmp_path / "b" / "results.parquet").to_pydict()
+    assert len(table["rms_error_rad"]) == len(rows) == 4
+    np.testing.assert_array_equal(table["rms_error_rad"], [float(r["rms_error_rad"]) for r in rows])
+    assert table["controller"] == ["pd"] * 4
+
+
+def test_sweep_writes_heatmaps_and_the_best_point(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    code = main(
+        ["study", "sweep", "--controller", "pid", "--x", "kp=10:1000:3", "--y", "kd=lin:10:30:2"]
+        + ["--config", short_config(tmp_path), "--fingers", "thumb", "--out", str(out)]
+    )
+    assert code == 0
+    assert {p.name for p in out.iterdir()} == {
+        "results.csv",
+        "summary.csv",
+        "summary.md",
+        "study.json",
+        "heatmap_thumb.png",
+    }
+    rows = read_csv(out / "results.csv")
+    assert sorted({float(r["kp"]) for r in rows}) == pytest.approx([10.0, 100.0, 1000.0])
+    assert sorted({float(r["kd"]) for r in rows}) == [10.0, 30.0]
+    best = read_csv(out / "summary.csv")[0]
+    grid = np.array(json.loads((out / "study.json").read_text())["cost_grids"]["thumb"])
+    assert float(best["ise_rad2_s"]) == pytest.approx(np.min(grid), rel=1e-12)
+
+
+BAD = [
+    (["robustness", "--n", "0"], r"--n must be an integer >= 1, got 0"),
+    (["robustness", "--n", "2", "--mass", "1.5"], r"--mass must be a relative half-width in \[0, 1\), got 1.5"),
+    (["robustness", "--n", "2", "--controllers", "pid,foo"], r"--controllers must name controllers of .*got 'foo'"),
+    (
+        ["robustness", "--n", "2", "--fingers", "pinky"],
+        r"--fingers must name fingers of \['index', 'thumb'\], got 'pinky'",
+    ),
+    (["robustness", "--n", "2", "--duration", "-1"], r"--duration must be a number of seconds in \(0, 1e4\], got -1.0"),
+    (["robustness", "--n", "2", "--dt", "0"], r"--dt must be a positive number of seconds, got 0.0"),
+    (["robustness", "--n", "2", "--chunk-size", "0"], r"--chunk-size must be an integer >= 1, got 0"),
+    (["robustness", "--n", "2", "--seed", "-1"], r"--seed must be a non-negative integer, got -1"),
+    (["sweep", "--controller", "pid", "--x", "kp=1:10", "--y", "kd=1,2"], r"--x must be PARAM=LOW:HIGH:COUNT"),
+    (["sweep", "--controller", "pid", "--x", "kp=0:10:3", "--y", "kd=1,2"], r"with 0 < LOW <= HIGH, got 'kp=0:10:3'"),
+    (["sweep", "--controller", "pid", "--x", "q_scale=1,2", "--y", "kd=1"], r"--x parameter of pid must be one of"),
+    (["sweep", "--controller", "pid", "--x", "kp=1,2", "--y", "kp=3"], r"--x and --y must sweep two different"),
+    (
+        ["sweep", "--controller", "lqr", "--x", "kp=1,2", "--y", "kd=3"],
+        r"--x parameter of lqr must be one of \['q_scale'",
+    ),
+    (
+        ["sweep", "--controller", "pid_ga", "--x", "kp=1", "--y", "kd=3"],
+        r"--controller must be one of \['lqr', 'lqr_inf'",
+    ),
+]
+
+
+@pytest.mark.parametrize(("args", "match"), BAD, ids=[m[:40] for _, m in BAD])
+def test_bad_study_arguments_are_one_line_errors(tmp_path, capsys, args, match):
+    out = tmp_path / "out"
+    code = main(["study", *args, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and re.search(match, lines[0]), err
+    assert "Traceback" not in err and not out.exists()
+
+
+def test_existing_output_is_refused_before_any_work(tmp_path, capsys):
+    out = tmp_path / "out"
+    out.mkdir()
+    code = main(["study", "robustness", "--n", "100000", "--out", str(out)])
+    assert code == 2
+    assert "already exists; pass --force to replace it" in capsys.readouterr().err
+
+
+def test_unreachable_scheduler_is_a_clean_error(tmp_path, capsys):
+    out = tmp_path / "out"
+    args = ["study", "robustness", "--n", "1", "--controllers", "pd", "--fingers", "thumb"]
+    args += ["--config", short_config(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "`scheduler` 'tcp://127.0.0.1:9': cannot connect to a Dask scheduler" in err and not out.exists()
