@@ -89,7 +89,7 @@ def run(quick: bool = False) -> list[Row]:
             "s",
             baseline_name="in-process threads (default)",
             baseline=local_wall,
-            note="the scale-out path: on one 2-core machine, two 1-thread processes against two threads",
+            note="the scale-out path: two 1-thread processes against two threads of one process",
         )
     )
     return rows
