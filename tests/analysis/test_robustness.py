@@ -166,7 +166,8 @@ def test_study_on_a_local_dask_cluster_gives_the_same_table(short):
     realistic = load_scenario(None, preset="realistic")
     sc = time_scaled(realistic, 0.5)
     local = robustness_study(sc, n=3, controllers=["pid", "lqr", "pid_ga"], fingers=["thumb"], seed=5, chunk_size=2)
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    # one worker process (the runs are pickled to it) with two threads (its batches arrive concurrently)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=2, processes=True, dashboard_address=None) as cluster:
         remote = robustness_study(
             sc,
             n=3,
