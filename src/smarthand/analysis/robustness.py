@@ -340,7 +340,8 @@ def robustness_study(
         k = finger.n_joints
         half = np.array([perturbation.length, perturbation.mass, perturbation.inertia, perturbation.com])
         f = 1.0 + rng.uniform(-1.0, 1.0, size=(n, 4, k)) * half[None, :, None]  # (run, [L, m, I, r], link)
-        f[:, 3, :] = np.minimum(f[:, 3, :], f[:, 0, :] * np.array(finger.lengths) / np.array(finger.com))
+        with np.errstate(divide="ignore"):  # a centre of mass at the joint (com = 0) is never clipped
+            f[:, 3, :] = np.minimum(f[:, 3, :], f[:, 0, :] * np.array(finger.lengths) / np.array(finger.com))
         p = np.tile(dynamics_parameters(finger, g=scenario.gravity), (n, 1))
         p[:, : 4 * k] *= f.reshape(n, 4 * k)
         plants[name], factors[name] = p, f
