@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from oracles import pid_ise
 from smarthand import SmarthandError
 from smarthand.analysis import tracking_metrics
 from smarthand.analysis.metrics import METRIC_NAMES
@@ -127,15 +128,6 @@ def test_bad_study_arguments_are_refused(short):
         robustness_study(short, n=1, durations=["x"])
 
 
-def pid_ise(kp, ki, kd, e0, T):
-    from scipy.linalg import expm, solve_continuous_lyapunov
-
-    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -kp, -kd]])
-    W = solve_continuous_lyapunov(A.T, -np.diag([0.0, 1.0, 0.0]))
-    E = expm(A * T)
-    return float(np.sum(e0**2) * (W - E.T @ W @ E)[1, 1])
-
-
 def test_sweep_costs_are_the_closed_form_integrals(short):
     kp = np.array([30.0, 100.0, 300.0])
     kd = np.array([10.0, 30.0])
@@ -144,7 +136,7 @@ def test_sweep_costs_are_the_closed_form_integrals(short):
     assert res.cost["thumb"].shape == (2, 3)
     for iy, d in enumerate(kd):
         for ix, p in enumerate(kp):
-            assert res.cost["thumb"][iy, ix] == pytest.approx(pid_ise(p, short.pid.ki, d, e0, 2.0), rel=3e-3)
+            assert res.cost["thumb"][iy, ix] == pytest.approx(pid_ise((p, short.pid.ki, d), e0, 2.0), rel=3e-3)
     assert len(res.table) == 6 * 2 and set(res.table["kp"]) == set(kp)
 
 

@@ -2,26 +2,15 @@
 
 import numpy as np
 import pytest
-from scipy.linalg import expm, solve_continuous_lyapunov
 from scipy.optimize import minimize
 
+from oracles import pid_ise
 from smarthand.analysis import tuning
 from smarthand.analysis.tuning import integral_squared_error, tune_pid
 from smarthand.models.scenario import scenario_from_dict
 from smarthand.simulation import scenario_reference, simulate_compiled
 
 COST_RTOL = 2e-3  # RK4 at 1 ms and the trapezoid over 10 ms output samples, against the exact integral
-
-
-def closed_form_ise(gains, e0, T):
-    """sum_j int_0^T e_j^2 dt of the feedback-linearized PID on a perfect model: x = [z, e, de], x' = A x."""
-    kp, ki, kd = gains
-    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -kp, -kd]])
-    C = np.array([[0.0, 1.0, 0.0]])
-    W = solve_continuous_lyapunov(A.T, -C.T @ C)  # int_0^inf of e^(A't) C'C e^(At)
-    E = expm(A * T)
-    Wt = W - E.T @ W @ E  # over [0, T]
-    return float(np.sum(np.asarray(e0) ** 2) * Wt[1, 1])
 
 
 @pytest.fixture(scope="module")
@@ -47,7 +36,7 @@ def test_simulated_cost_is_the_closed_form_integral(short):
 
         rms = np.array(tracking_metrics(res.t, res.e, res.tau).rms_error_rad)
         J = integral_squared_error(rms, 4.0)
-        assert J == pytest.approx(closed_form_ise(gains, initial_error(sc, "index"), 4.0), rel=COST_RTOL)
+        assert J == pytest.approx(pid_ise(gains, initial_error(sc, "index"), 4.0), rel=COST_RTOL)
 
 
 @pytest.mark.parametrize("finger", ["thumb", "index"])
@@ -55,16 +44,16 @@ def test_ga_finds_the_closed_form_optimum_within_its_bounds(short, finger):
     result = tune_pid(short, finger)
     e0 = initial_error(short, finger)
     g = result.gains
-    assert result.cost == pytest.approx(closed_form_ise((g.kp, g.ki, g.kd), e0, 4.0), rel=COST_RTOL)
+    assert result.cost == pytest.approx(pid_ise((g.kp, g.ki, g.kd), e0, 4.0), rel=COST_RTOL)
     # the best of the closed form over the same log-box, from several starts
     lo = np.log10([b[0] for b in (short.pid_ga.kp, short.pid_ga.ki, short.pid_ga.kd)])
     hi = np.log10([b[1] for b in (short.pid_ga.kp, short.pid_ga.ki, short.pid_ga.kd)])
     best = min(
-        minimize(lambda x: closed_form_ise(10.0**x, e0, 4.0), x0, bounds=list(zip(lo, hi)), method="L-BFGS-B").fun
+        minimize(lambda x: pid_ise(10.0**x, e0, 4.0), x0, bounds=list(zip(lo, hi)), method="L-BFGS-B").fun
         for x0 in np.random.default_rng(0).uniform(lo, hi, size=(12, 3))
     )
     assert result.cost <= best * 1.02  # the GA gets within 2 % of the optimum
-    paper = closed_form_ise((100.0, 100.0, 100.0), e0, 4.0)
+    paper = pid_ise((100.0, 100.0, 100.0), e0, 4.0)
     assert result.cost < 0.5 * paper  # and far better than the paper's gains
 
 

@@ -96,6 +96,20 @@ def _check_common(args: argparse.Namespace) -> None:
         raise SmarthandError(f"output {kind} {str(out)!r} already exists; pass --force to replace it")
 
 
+def _fingers(args: argparse.Namespace, scenario: Scenario) -> list[str]:
+    fingers = _csv_list(args.fingers, "--fingers") if args.fingers else list(scenario.fingers)
+    bad = [f for f in fingers if f not in scenario.fingers]
+    if bad:
+        raise SmarthandError(f"--fingers must name fingers of {sorted(scenario.fingers)}, got {bad[0]!r}")
+    return fingers
+
+
+def _check_duration(d: float) -> float:
+    if not (math.isfinite(d) and 0 < d <= 1e4):
+        raise SmarthandError(f"--duration must be a number of seconds in (0, 1e4], got {d}")
+    return d
+
+
 def _progress_bar(total: int, desc: str):
     from tqdm import tqdm
 
@@ -125,13 +139,9 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
     if bad:
         raise SmarthandError(f"--controllers must name controllers of {sorted(COMPILED_CONTROLLERS)}, got {bad[0]!r}")
     scenario = _scenario(args)
-    fingers = _csv_list(args.fingers, "--fingers") if args.fingers else list(scenario.fingers)
-    bad = [f for f in fingers if f not in scenario.fingers]
-    if bad:
-        raise SmarthandError(f"--fingers must name fingers of {sorted(scenario.fingers)}, got {bad[0]!r}")
+    fingers = _fingers(args, scenario)
     for d in args.duration or []:
-        if not (math.isfinite(d) and 0 < d <= 1e4):
-            raise SmarthandError(f"--duration must be a number of seconds in (0, 1e4], got {d}")
+        _check_duration(d)
     durations = args.duration or [scenario.tf - scenario.t0]
     if args.seed < 0:
         raise SmarthandError(f"--seed must be a non-negative integer, got {args.seed}")
@@ -248,13 +258,8 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
         raise SmarthandError(f"--x and --y must sweep two different parameters, got {x[0]!r} twice")
     scenario = _scenario(args)
     if args.duration is not None:
-        if not (math.isfinite(args.duration) and 0 < args.duration <= 1e4):
-            raise SmarthandError(f"--duration must be a number of seconds in (0, 1e4], got {args.duration}")
-        scenario = time_scaled(scenario, args.duration)
-    fingers = _csv_list(args.fingers, "--fingers") if args.fingers else list(scenario.fingers)
-    bad = [f for f in fingers if f not in scenario.fingers]
-    if bad:
-        raise SmarthandError(f"--fingers must name fingers of {sorted(scenario.fingers)}, got {bad[0]!r}")
+        scenario = time_scaled(scenario, _check_duration(args.duration))
+    fingers = _fingers(args, scenario)
     total = len(x[1]) * len(y[1]) * len(fingers)
     out = Path(args.out)
     print(f"smarthand study sweep: {args.controller}, {x[0]} x {y[0]} = {total} runs into {out}/", flush=True)

@@ -645,15 +645,19 @@ def simulate_compiled(
     code, q, dq, tau, _e, fail = prep.run()
     if code != 0:
         raise SimulationDivergedError(_divergence_message(fail, prep.max_torque))
-    grid = prep.grid
+    return _result(finger_name, controller_name, prep.grid, prep.ref, q, dq, tau, sampling)
+
+
+def _result(finger: str, controller: str, grid: StepGrid, ref, q, dq, tau, sampling: str) -> SimulationResult:
+    """The `SimulationResult` of a compiled run that reached tf; `ref` is its stage table (2N + 1, 3, n)."""
     out = 2 * grid.out_steps
     N = grid.n_steps
     return SimulationResult(
-        finger=finger_name,
-        controller=controller_name,
+        finger=finger,
+        controller=controller,
         t=grid.t_out.copy(),
-        q_des=prep.ref[out, 0].copy(),
-        dq_des=prep.ref[out, 1].copy(),
+        q_des=ref[out, 0].copy(),
+        dq_des=ref[out, 1].copy(),
         q=q,
         dq=dq,
         tau=tau,
@@ -1014,8 +1018,6 @@ def _run_chunk(items, conds, chunk, n, grid, refs, zoh, max_torque, keep):
         metrics_out,
         fails,
     )
-    out = 2 * grid.out_steps
-    N = grid.n_steps
     sampling = "zoh" if zoh else "stage"
     for row, i in enumerate(chunk):
         if fails[row, 0] != 0:
@@ -1025,18 +1027,5 @@ def _run_chunk(items, conds, chunk, n, grid, refs, zoh, max_torque, keep):
         if keep:
             r = items[i]
             ref = ref_tab[ref_idx[row]]
-            traj = SimulationResult(
-                finger=r.finger,
-                controller=r.controller,
-                t=grid.t_out.copy(),
-                q_des=ref[out, 0].copy(),
-                dq_des=ref[out, 1].copy(),
-                q=q_all[row],
-                dq=dq_all[row],
-                tau=tau_all[row],
-                success=True,
-                message=f"RK4 reached tf in {N} steps of {grid.step:.6g} s",
-                nfev=4 * N + 1,
-                info={"engine": "compiled", "integrator": "rk4", "step_s": grid.step, "steps": N, "sampling": sampling},
-            )
+            traj = _result(r.finger, r.controller, grid, ref, q_all[row], dq_all[row], tau_all[row], sampling)
         yield i, True, "ok", (metrics_out[row], traj)
