@@ -47,3 +47,33 @@ def test_pd_on_a_perfect_model_is_the_critically_damped_response(short_paper, fi
     e_exact = res.e[0] * ((1 + w * res.t) * np.exp(-w * res.t))[:, None]
     np.testing.assert_allclose(res.e, e_exact, atol=LINEAR_ORACLE_ATOL if route == "scipy" else 1e-7)
     np.testing.assert_array_equal(pd_gain(short_paper, finger)[:, : res.q.shape[1]], kp * np.eye(res.q.shape[1]))
+
+
+def test_torque_pid_on_one_link_is_the_third_order_closed_form():
+    # One link without gravity: J q'' = tau with J = I + m r^2, so for a constant q_d the model-free PID
+    # gives J e''' = -(kp e' + ki e + kd e''): x = [int e, e, de] follows x' = A x exactly.
+    from scipy.linalg import expm
+
+    from smarthand.control.controllers import DirectTorque, PIDOuterLoop
+    from smarthand.models import Finger
+    from smarthand.simulation import simulate
+
+    finger = Finger(
+        name="one", lengths=(0.04,), masses=(0.043,), inertias=(6e-6,), com=(0.02,), joint_limits=((-3.0, 3.0),)
+    )
+    J = 6e-6 + 0.043 * 0.02**2
+    kp, ki, kd = 0.03, 0.1, 0.002  # N m/rad, N m/(rad s), N m s/rad
+    q_d = 0.5
+
+    def reference(t):
+        shape = np.shape(t) + (1,)
+        return np.full(shape, q_d), np.zeros(shape), np.zeros(shape)
+
+    ctrl = DirectTorque("pid_torque", PIDOuterLoop(kp, ki, kd, 1))
+    res = simulate(finger, ctrl, reference, t0=0.0, tf=2.0, q0=[0.0], dq0=[0.0], g=0.0, dt_out=0.01)
+    A = np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki / J, -kp / J, -kd / J]])
+    z, e, de = np.array([expm(A * t) @ [0.0, q_d, 0.0] for t in res.t]).T
+    np.testing.assert_allclose(res.e[:, 0], e, atol=LINEAR_ORACLE_ATOL)
+    # and the torque is the PID's output itself, no model: tau = kp e + ki int e + kd de
+    np.testing.assert_allclose(res.tau[:, 0], kp * e + ki * z + kd * de, rtol=0, atol=1e-9 * np.max(np.abs(res.tau)))
+    assert np.max(np.abs(e)) > 0.1 and np.min(e) < 0  # a response that overshoots, not a rest
