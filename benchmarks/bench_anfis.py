@@ -43,7 +43,8 @@ from collections.abc import Callable  # noqa: E402
 import numpy as np  # noqa: E402
 
 from smarthand.kinematics.forward import forward_kinematics  # noqa: E402
-from smarthand.kinematics.ik.anfis import ANFISIK, ANFISRegressor  # noqa: E402
+from smarthand.kinematics.ik.anfis import ANFISIK  # noqa: E402
+from smarthand.learning import ANFISRegressor  # noqa: E402
 from smarthand.models import paper_index  # noqa: E402
 
 FitPredict = Callable[[np.ndarray, np.ndarray, np.ndarray, int, int, str], np.ndarray]

@@ -38,14 +38,18 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from dataclasses import replace  # noqa: E402
+
 from _common import Row, median_time, standalone  # noqa: E402
 
-from smarthand.control import lqr_riccati, make_controller  # noqa: E402
+from smarthand.analysis.robustness import perturbed_runs  # noqa: E402
+from smarthand.control import gains, lqr_riccati, make_controller  # noqa: E402
 from smarthand.dynamics.codegen import compiled_dynamics, dynamics_parameters  # noqa: E402
 from smarthand.dynamics.numeric import mass_matrix_and_bias  # noqa: E402
 from smarthand.models import default_scenario, scenario_from_dict  # noqa: E402
 from smarthand.simulation import scenario_reference, simulate_scenario  # noqa: E402
-from smarthand.simulation.compiled import engine, perturbed_runs, simulate_batch, simulate_compiled  # noqa: E402
+from smarthand.simulation.compiled import prepare_run, simulate_batch, simulate_compiled  # noqa: E402
+from smarthand.simulation.compiled.kernel_module import kernels  # noqa: E402
 
 BASELINE_RTOL = 1e-8
 BASELINE_ATOL = 1e-10
@@ -96,7 +100,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
 
     def ours(dt):
         def go():
-            engine._RICCATI_CACHE.clear()  # time the Riccati solve too
+            gains._riccati.cache_clear()  # time the Riccati solve too
             return simulate_compiled(sc, finger, "lqr", reference=ref, dt=dt)
 
         return go
@@ -113,7 +117,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
 
     t10_memo, _ = median_time(reused, repeats=reps, warmup=2)
     print(f"  compiled RK4 dt = 10 ms, Riccati solution reused: {t10_memo * 1e3:.3f} ms", flush=True)
-    prep = engine._prepare(
+    prep = prepare_run(
         sc,
         finger,
         "lqr",
@@ -125,10 +129,19 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
         plant=None,
         plant_gravity=None,
         max_torque=1e3,
+        conditions=None,
     )
+    assert prep.kernels is kernels(prep.n, conditions=False)  # the paper's ideal case runs the ideal kernel
+    full = replace(prep, kernels=kernels(prep.n, conditions=True))  # today's kernel with every condition compiled in
     t_loop, _ = median_time(prep.run, repeats=reps, warmup=1)
+    t_full, _ = median_time(full.run, repeats=reps, warmup=1)
+    same = all(np.array_equal(a, b) for a, b in zip(prep.run()[1:4], full.run()[1:4]))
     per_eval = t_loop / (4 * prep.grid.n_steps)
-    print(f"  compiled loop alone, dt = 1 ms: {t_loop * 1e3:.3f} ms ({per_eval * 1e9:.0f} ns per RK4 stage)")
+    per_full = t_full / (4 * prep.grid.n_steps)
+    print(
+        f"  compiled loop alone, dt = 1 ms: ideal kernel {t_loop * 1e3:.3f} ms ({per_eval * 1e9:.0f} ns per stage), "
+        f"kernel with conditions {t_full * 1e3:.3f} ms ({per_full * 1e9:.0f} ns); bit-identical results: {same}"
+    )
     base = {}
     for label, method, scalar, r in (("RK45, NumPy rhs", "RK45", False, 3), ("LSODA, scalar rhs", "LSODA", True, 5)):
 
@@ -147,7 +160,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
     rk45, lsoda = base["RK45, NumPy rhs"], base["LSODA, scalar rhs"]
     rows = [
         Row(
-            "single run, index, LQR, 20 s, RK4 1 ms (default), end to end",
+            "single run, index, LQR, 20 s, RK4 1 ms (default), reference reused (Riccati solve included)",
             t1 * 1e3,
             "ms",
             "<= 2 ms; >= 50x RK45",
@@ -167,7 +180,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
             note=f"LSODA: {lsoda[2]} rhs calls, error {lsoda[1]:.1e} rad",
         ),
         Row(
-            "single run, index, LQR, 20 s, RK4 5 ms, end to end",
+            "single run, index, LQR, 20 s, RK4 5 ms, reference reused (Riccati solve included)",
             t5 * 1e3,
             "ms",
             "<= 2 ms; >= 50x RK45; >= 4x LSODA; <= 1e-6 rad",
@@ -177,7 +190,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
             note=f"error {e5:.1e} rad; {lsoda[0] / t5:.0f}x LSODA",
         ),
         Row(
-            "single run, index, LQR, 20 s, RK4 10 ms, end to end",
+            "single run, index, LQR, 20 s, RK4 10 ms, reference reused (Riccati solve included)",
             out[1e-2][0] * 1e3,
             "ms",
             "<= 2 ms; >= 50x RK45; >= 4x LSODA; <= 1e-6 rad",
@@ -190,7 +203,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
             note=f"error {out[1e-2][1]:.1e} rad; {lsoda[0] / out[1e-2][0]:.0f}x LSODA",
         ),
         Row(
-            "single run, index, LQR, 20 s, RK4 10 ms, Riccati solution reused (second run of the scenario)",
+            "single run, index, LQR, 20 s, RK4 10 ms, reference and Riccati solution reused",
             t10_memo * 1e3,
             "ms",
             "<= 2 ms; >= 50x RK45; >= 4x LSODA; <= 1e-6 rad",
@@ -199,6 +212,16 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
             baseline=rk45[0] * 1e3,
             note=f"error {out[1e-2][1]:.1e} rad; {lsoda[0] / t10_memo:.0f}x LSODA; "
             f"with the Riccati solve: {out[1e-2][0] * 1e3:.2f} ms",
+        ),
+        Row(
+            "compiled loop per RK4 stage, index, LQR, ideal conditions: ideal kernel vs kernel with conditions",
+            per_eval * 1e9,
+            "ns",
+            "<= kernel with conditions; bit-identical",
+            met=per_eval <= per_full and same,
+            baseline_name="kernel with conditions",
+            baseline=per_full * 1e9,
+            note="the same run on both kernels in this process; before the conditions existed: 73 ns (docs)",
         ),
         Row(
             "joint-angle error vs tight adaptive reference, RK4 1 ms",
@@ -216,7 +239,7 @@ def bench_single(quick: bool) -> tuple[list[Row], dict]:
 
 def bench_controller_step(ctx: dict, quick: bool) -> list[Row]:
     prep, sc = ctx["prep"], ctx["scenario"]
-    k = engine.kernels(prep.n)
+    k = prep.kernels
     n = prep.n
     i = 2 * 1000  # t = 1 s
     q = prep.ref[i, 0] - 0.01
@@ -306,7 +329,8 @@ _MEMORY_SCRIPT = textwrap.dedent(
     """
     import json, resource, sys, time
     from smarthand.models import default_scenario
-    from smarthand.simulation.compiled import perturbed_runs, simulate_batch
+    from smarthand.analysis.robustness import perturbed_runs
+    from smarthand.simulation.compiled import simulate_batch
     sc = default_scenario()
     count = int(sys.argv[1])
     runs = []

@@ -33,7 +33,7 @@ TARGET_S = 120.0
 def run(quick: bool = False) -> list[Row]:
     from smarthand.analysis import tuning
     from smarthand.analysis.robustness import robustness_study
-    from smarthand.models.scenario import load_scenario
+    from smarthand.models import load_scenario
     from smarthand.simulation.compiled import simulate_compiled
 
     scenario = load_scenario(None, preset="realistic")
@@ -41,7 +41,7 @@ def run(quick: bool = False) -> list[Row]:
     total = n * len(CONTROLLERS) * 2
     # warm-up: compile and load the kernels, tune nothing yet
     robustness_study(scenario, n=2, controllers=["pid"], durations=[0.5])
-    tuning._MEMO.clear()
+    tuning._tune.cache_clear()
     start = time.perf_counter()
     res = robustness_study(scenario, n=n, controllers=CONTROLLERS)
     wall = time.perf_counter() - start
@@ -50,12 +50,13 @@ def run(quick: bool = False) -> list[Row]:
 
     # baseline 1: one call per run (a sample of each controller and finger, scaled to the study's size)
     per = 5 if quick else 25
+    (tuned,) = res.scenarios.values()  # the study's scenario, with the GA-tuned gains that pid_ga needs
     start = time.perf_counter()
     for ctrl in CONTROLLERS:
         for finger in ("thumb", "index"):
             for i in range(per):
                 cond = replace(scenario.conditions, sensor=replace(scenario.conditions.sensor, seed=int(res.seeds[i])))
-                simulate_compiled(scenario, finger, ctrl, plant=res.plants[finger][i], conditions=cond)
+                simulate_compiled(tuned, finger, ctrl, plant=res.plants[finger][i], conditions=cond)
     serial = (time.perf_counter() - start) * total / (per * len(CONTROLLERS) * 2)
     rows = [
         Row(

@@ -47,9 +47,15 @@ def as_array(value: ArrayLike, name: str, shape: tuple[int | None, ...] | None =
     return arr
 
 
-def check_finite(arr: NDArray[np.float64], name: str) -> None:
-    """Raise `SmarthandError` naming `name` if `arr` holds NaN or infinity."""
+def check_finite(arr: NDArray[np.float64], name: str, *, locate: bool = False) -> None:
+    """Raise `SmarthandError` naming `name` if `arr` holds NaN or infinity.
+
+    With `locate`, the message also gives the index of the first such entry (in C order).
+    """
     if not np.all(np.isfinite(arr)):
+        if locate:
+            index = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+            raise SmarthandError(f"`{name}` must be finite (no NaN or inf), got {arr[index]} at index {index}")
         bad = arr[~np.isfinite(arr)].flat[0]
         raise SmarthandError(f"`{name}` must be finite, got {bad}")
 

@@ -123,3 +123,34 @@ def test_input_errors_name_the_argument():
         sol.P_at(2.0)
     with pytest.raises(SmarthandError, match="`times` must be non-decreasing"):
         sol.gain_schedule([0.5, 0.1])
+
+
+def test_compiled_solver_keeps_its_machine_code_in_the_one_cache_directory(tmp_path):
+    # Every compiled artefact honours SMARTHAND_CACHE_DIR: the Riccati kernels and the shared Hermite
+    # interpolant leave their Numba machine code there, and nothing beside the installed sources.
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import smarthand
+
+    package = Path(smarthand.__file__).parent
+    before = {p for p in package.rglob("*") if p.suffix in (".nbi", ".nbc")}
+    code = (
+        "import numpy as np\n"
+        "from smarthand.control import error_dynamics, solve_riccati_fast\n"
+        "A, B = error_dynamics(2)\n"
+        "sol = solve_riccati_fast(A, B, np.eye(4), np.eye(2), np.eye(4), 0.0, 1.0)\n"
+        "print(sol.success, sol.gain_schedule(np.linspace(0, 1, 5)).shape)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
+    env["SMARTHAND_CACHE_DIR"] = str(tmp_path)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.split() == ["True", "(5,", "2,", "4)"]
+    cached = {p.name for p in (tmp_path / "__pycache__").iterdir()}
+    assert any(n.startswith("smarthand_riccati_") and n.endswith(".nbi") for n in cached), cached
+    assert any(n.startswith("smarthand_hermite_") and n.endswith(".nbi") for n in cached), cached
+    after = {p for p in package.rglob("*") if p.suffix in (".nbi", ".nbc")}
+    assert after == before, sorted(str(p) for p in after - before)

@@ -8,7 +8,7 @@ import textwrap
 import numpy as np
 import pytest
 
-from smarthand import SmarthandError
+from smarthand import SmarthandError, _cache
 from smarthand.dynamics import codegen
 from smarthand.dynamics.codegen import (
     CacheWarning,
@@ -112,8 +112,8 @@ def test_code_fingerprints_follow_the_source_files():
     from smarthand.dynamics import symbolic
 
     parts = cache_key_parts(1)
-    assert parts["derivation_sha256"] == codegen._sha256(inspect.getsource(symbolic))
-    assert parts["codegen_sha256"] == codegen._sha256(inspect.getsource(codegen))
+    assert parts["derivation_sha256"] == _cache._sha256(inspect.getsource(symbolic))
+    assert parts["codegen_sha256"] == _cache._sha256(inspect.getsource(codegen))
 
 
 @pytest.fixture()
@@ -142,7 +142,7 @@ def test_a_damaged_module_is_regenerated(fresh_cache):
     path.write_text(path.read_text().replace("cos(", "sin(", 1))
     again = compiled_dynamics.__wrapped__(1)
     assert not again.from_cache
-    assert codegen._intact(path)
+    assert _cache._intact(path)
 
 
 def test_unwritable_cache_dir_falls_back_with_a_warning(tmp_path, monkeypatch):
@@ -157,7 +157,7 @@ def test_unwritable_cache_dir_falls_back_with_a_warning(tmp_path, monkeypatch):
 
 
 def _machine_code(cache):
-    return [p for d in codegen._machine_code_dirs(cache) for p in d.iterdir() if p.name.startswith("smarthand_")]
+    return [p for d in _cache._machine_code_dirs(cache) for p in d.iterdir() if p.name.startswith("smarthand_")]
 
 
 def test_clear_cache_removes_modules_and_machine_code(fresh_cache):
@@ -200,4 +200,4 @@ def test_errors_name_the_argument():
     with pytest.raises(SmarthandError, match="`finger` must have 3 joints"):
         compiled_dynamics(3)(random_finger(2, np.random.default_rng(0)), [0, 0], [0, 0], g=9.81)
     with pytest.raises(SmarthandError, match="`prefix` must be an identifier starting with 'smarthand_'"):
-        codegen.cached_module("other", {}, lambda: "")
+        _cache.cached_module("other", {}, lambda: "")

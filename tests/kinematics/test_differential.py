@@ -155,3 +155,27 @@ def test_wrong_shape_of_q_or_dq():
         joint_velocities(f, [0.1, 0.2], [0.0, 0.0])
     with pytest.raises(SmarthandError, match=r"`dq` must have shape \(\.\.\., 3\) for finger 'index', got \(2,\)"):
         joint_accelerations(f, [0.1, 0.2, 0.1], [0.0, 0.0], [0.0, 0.0])
+
+
+# --- messages the rest of this module does not match (from the message audit, tests/test_messages.py) ----
+
+Q3 = np.array([0.3, 0.5, 0.35])  # an index-finger configuration (q3 = 0.7 q2)
+
+
+def test_joint_velocities_refuse_v_of_the_wrong_shape():
+    with pytest.raises(SmarthandError, match=r"`v` must have shape \(2,\) to match `q`, got \(3,\)"):
+        joint_velocities(paper_index(), Q3, [0.1, 0.0, 0.0])
+
+
+def test_joint_accelerations_refuse_a_of_the_wrong_shape():
+    with pytest.raises(SmarthandError, match=r"`a` must have shape \(2,\) to match `q`, got \(4, 2\)"):
+        joint_accelerations(paper_index(), Q3, np.zeros(3), np.zeros((4, 2)))
+
+
+def test_joint_velocities_at_a_straight_finger_name_the_configuration():
+    with pytest.raises(
+        SingularConfigurationError,
+        match=r"the Jacobian of finger 'thumb' is singular at q = \[0\.3, 0\.0\] rad "
+        r"\(singular-value ratio .* < 1e-08\)",
+    ):
+        joint_velocities(paper_thumb(), [0.3, 0.0], [0.01, 0.0])

@@ -178,3 +178,13 @@ def test_unknown_method_and_analytic_index():
         joint_reference(f, path, method="pso")
     with pytest.raises(SmarthandError, match=r"analytic inverse kinematics needs a two-link finger without coupling"):
         joint_reference(f, path, method="analytic")
+
+
+# --- messages the rest of this module does not match (from the message audit, tests/test_messages.py) ----
+
+
+@pytest.mark.parametrize("grid", [1, True])
+def test_a_grid_of_fewer_than_two_nodes_is_refused(grid):
+    path = cubic_trajectory(0.0, (0.035, 0.06), (0, 0), 1.0, (0.0495, 0.06), (0, 0))
+    with pytest.raises(SmarthandError, match=rf"`grid` must be an integer >= 2 \(nodes over \[t0, tf\]\), got {grid}"):
+        joint_reference(paper_thumb(), path, method="analytic", grid=grid)

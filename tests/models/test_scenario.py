@@ -1,21 +1,36 @@
-"""Tests of scenarios: the paper's Table 1 and section 4 values, merging, file reading and every validation message."""
+"""Tests of the scenario value objects: equality and hashing by value, read-only arrays and mappings.
+
+Oracles: invariants (a scenario built twice, or by another route, is equal and hashes equal; a copy through
+`pickle` or `dataclasses.replace` is equal) and an exhaustive one: every leaf of the packaged mapping that a
+scenario reads, when changed, makes the scenario unequal, so that a cache keyed on the scenario never
+mixes up two runs.
+"""
 
 from __future__ import annotations
 
 import copy
+import dataclasses
+import functools
 import math
+import pickle
+import tomllib
+from collections.abc import Mapping
 
 import numpy as np
 import pytest
 
-from smarthand import ScenarioError, SmarthandError, default_scenario, load_scenario
-from smarthand.models import default_scenario_text, scenario_from_dict
-
-DEG = math.pi / 180.0
-#: Table 1 values are decimal literals read from TOML: equal to the float literal exactly.
-EXACT = dict(rtol=0, atol=0)
-#: Degrees to radians: one rounding of the conversion [rad].
-RAD_ATOL = 1e-15
+from smarthand import default_scenario, load_scenario
+from smarthand.models import Finger, default_scenario_text, scenario_from_dict
+from smarthand.models.conditions import Actuator, Conditions, Disturbance, ModelError, Sampling, SensorNoise
+from smarthand.models.scenario import (
+    FingerSetup,
+    JointGains,
+    LQRWeights,
+    PathSpec,
+    PIDGains,
+    PIDTuning,
+    ScenarioError,
+)
 
 
 @pytest.fixture(scope="module")
@@ -23,326 +38,270 @@ def paper():
     return default_scenario()
 
 
-# --- closed forms: Table 1 and section 4 ---------------------------------------------------------
+# --- equal by value ------------------------------------------------------------------------------
 
 
-def test_table1_time_span(paper):
-    assert (paper.t0, paper.tf) == (0.0, 20.0)
+def test_a_scenario_built_twice_is_equal_and_hashes_equal(paper):
+    again = default_scenario()
+    assert again is not paper
+    assert again == paper and hash(again) == hash(paper)
+    assert len({paper, again}) == 1
 
 
-def test_table1_thumb(paper):
-    s = paper.fingers["thumb"]
-    f = s.finger
-    np.testing.assert_allclose(f.lengths, [0.040, 0.040], **EXACT)
-    np.testing.assert_allclose(f.masses, [0.043, 0.031], **EXACT)
-    np.testing.assert_allclose(f.inertias, [6.002e-6, 4.327e-6], **EXACT)
-    np.testing.assert_allclose(f.limits_array, [[0, 90 * DEG], [-80 * DEG, 0]], rtol=0, atol=RAD_ATOL)
-    assert s.path.start == (0.035, 0.060) and s.path.end == (0.0495, 0.060)
-    assert s.path.start_velocity == (0.0, 0.0) and s.path.end_velocity == (0.0, 0.0)
-    assert s.initial_q == (0.0, 0.0) and s.initial_dq == (0.0, 0.0)
-    assert s.ik == "analytic"
-
-
-def test_table1_index(paper):
-    s = paper.fingers["index"]
-    f = s.finger
-    np.testing.assert_allclose(f.lengths, [0.040, 0.040, 0.030], **EXACT)
-    np.testing.assert_allclose(f.masses, [0.045, 0.025, 0.017], **EXACT)
-    np.testing.assert_allclose(f.inertias, [9.375e-6, 3.333e-6, 1.125e-6], **EXACT)
-    lim = [[0, 90 * DEG], [0, 110 * DEG], [0, 80 * DEG]]
-    np.testing.assert_allclose(f.limits_array, lim, rtol=0, atol=RAD_ATOL)
-    np.testing.assert_array_equal(f.coupling_matrix, [[1, 0], [0, 1], [0, 0.7]])  # q3 = 0.7 q2
-    assert s.path.start == (0.065, 0.080) and s.path.end == (0.010, 0.060)
-    assert s.path.start_velocity == (0.0, 0.0) and s.path.end_velocity == (0.0, 0.0)
-    assert s.initial_q == (0.0, 0.0, 0.0)
-    assert s.ik == "newton"
-
-
-def test_section4_controller_settings(paper):
-    assert (paper.pid.kp, paper.pid.ki, paper.pid.kd) == (100.0, 100.0, 100.0)
-    assert paper.object_side == 0.010
-    for name, n in (("thumb", 2), ("index", 3)):
-        w = paper.lqr[name]
-        # R = I/30 written as a 20-digit decimal: equal to 1/30 within one rounding (1e-17 absolute)
-        np.testing.assert_allclose(w.R, np.eye(n) / 30, rtol=0, atol=1e-17)
-        np.testing.assert_array_equal(w.F, np.eye(2 * n))
-    assert paper.allow_indefinite_q is True
-
-
-Q11 = np.array([[10, 2], [2, 10]])
-Q22 = 30 * np.eye(2)
-Q33 = np.array([[20, 1], [1, 20]])
-Q12 = Q13 = np.array([[-4, 4], [3, -6]])
-Q23 = np.array([[-4, 3], [4, -6]])
-
-
-def test_lqr_q_is_the_symmetric_completion_of_the_paper_blocks(paper):
-    thumb = np.block([[Q11, Q12], [Q12.T, Q22]])
-    index = np.block([[Q11, Q12, Q13], [Q12.T, Q22, Q23], [Q13.T, Q23.T, Q33]])
-    np.testing.assert_array_equal(paper.lqr["thumb"].Q, thumb)
-    np.testing.assert_array_equal(paper.lqr["index"].Q, index)
-
-
-def test_lqr_q_definiteness(paper):
-    # the index finger's Q is indefinite: smallest eigenvalue -1.2261 (stated to 4 digits, 1e-3 absolute)
-    lam_index = np.linalg.eigvalsh(paper.lqr["index"].Q)
-    assert lam_index[0] == pytest.approx(-1.226, abs=1e-3)
-    assert np.count_nonzero(lam_index < 0) == 1
-    # the thumb's is positive definite (smallest eigenvalue about 5.0)
-    assert np.linalg.eigvalsh(paper.lqr["thumb"].Q)[0] > 1.0
-
-
-def test_default_gravity_and_integrator_settings(paper):
-    assert paper.gravity == 9.81 and paper.rtol > 0 and paper.atol > 0
-    assert 0 < paper.dt_out <= paper.tf - paper.t0
-
-
-# --- merging and reading -------------------------------------------------------------------------
-
-
-def test_partial_override_keeps_every_other_default(paper):
-    data = {"simulation": {"tf": 5.0}, "fingers": {"thumb": {"masses": [0.05, 0.04]}}}
-    before = copy.deepcopy(data)
-    sc = scenario_from_dict(data)
-    assert sc.tf == 5.0 and sc.t0 == paper.t0
-    assert sc.fingers["thumb"].finger.masses == (0.05, 0.04)
-    assert sc.fingers["thumb"].finger.lengths == paper.fingers["thumb"].finger.lengths
-    assert sc.fingers["index"] == paper.fingers["index"]
-    assert sc.raw["simulation"]["tf"] == 5.0 and sc.raw["simulation"]["gravity"] == 9.81
-    assert data == before  # the input is not modified
-    assert default_scenario().tf == 20.0  # nor is the cached default
-
-
-def test_initial_joint_rates_can_be_set():
-    # scenario_from_dict reads `initial_dq` (FingerSetup.initial_dq, default zero), so a file must be able to set it
-    sc = scenario_from_dict({"fingers": {"thumb": {"initial_dq": [0.1, -0.2]}}})
-    assert sc.fingers["thumb"].initial_dq == (0.1, -0.2)
-    with pytest.raises(ScenarioError, match=r"fingers\.index\.initial_dq: must have 3 entries, got 2"):
-        scenario_from_dict({"fingers": {"index": {"initial_dq": [0.0, 0.0]}}})
-
-
-def test_indefinite_q_accepted_when_allowed():
-    bad_q = np.diag([1.0, 1.0, -1.0, 1.0]).tolist()
-    sc = scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": True, "thumb": {"Q": bad_q}}}})
-    assert np.linalg.eigvalsh(sc.lqr["thumb"].Q)[0] == -1.0
-
-
-def test_zero_terminal_weight_and_semidefinite_q_accepted():
-    # the paper: "F(tf) can be the zero matrix"; a semidefinite Q is admissible (eq. 35)
-    zero = np.zeros((4, 4)).tolist()
-    sc = scenario_from_dict(
-        {
-            "controllers": {
-                "lqr": {
-                    "allow_indefinite_q": False,
-                    "thumb": {"F": zero, "Q": zero},
-                    "index": {"Q": np.eye(6).tolist()},
-                }
-            }
-        }
-    )
-    np.testing.assert_array_equal(sc.lqr["thumb"].F, 0.0)
-
-
-def test_load_default_text_round_trips(tmp_path, paper):
+def test_equivalent_routes_give_equal_scenarios(tmp_path, paper):
+    # `raw` records what was read (here 20 and 20.0, a full file and an empty one): it does not take part
     path = tmp_path / "paper.toml"
     path.write_text(default_scenario_text(), encoding="utf-8")
-    sc = load_scenario(path)
-    assert sc.fingers == paper.fingers
-    assert sc.raw == paper.raw
-    for name in ("thumb", "index"):
-        np.testing.assert_array_equal(sc.lqr[name].Q, paper.lqr[name].Q)
+    routes = [
+        scenario_from_dict({}),
+        load_scenario(None),
+        load_scenario(path),
+        scenario_from_dict({"simulation": {"tf": 20}}),
+        dataclasses.replace(paper, raw={}),
+    ]
+    assert routes[3].raw["simulation"]["tf"] == 20 and isinstance(routes[3].raw["simulation"]["tf"], int)
+    for sc in routes:
+        assert sc == paper and hash(sc) == hash(paper)
 
 
-def test_load_partial_file(tmp_path):
-    path = tmp_path / "mine.toml"
-    path.write_text("[simulation]\ntf = 2.0\ngravity = 0.0\n", encoding="utf-8")
-    sc = load_scenario(str(path))
-    assert (sc.tf, sc.gravity) == (2.0, 0.0)
+def test_replace_and_pickle_keep_the_value(paper):
+    assert dataclasses.replace(paper) == paper
+    assert dataclasses.replace(paper, pid=PIDGains(100.0, 100.0, 100.0)) == paper
+    copied = pickle.loads(pickle.dumps(paper))
+    assert copied == paper and hash(copied) == hash(paper)
+    assert isinstance(copied.lqr["index"].Q, np.ndarray) and not copied.lqr["index"].Q.flags.writeable
 
 
-# --- bad input: every validation message ---------------------------------------------------------
-
-NAN, INF = math.nan, math.inf
-
-
-def _lqr(name, **w):
-    return {"controllers": {"lqr": {name: w}}}
-
-
-BAD = [
-    ({"simulaton": {}}, r"simulaton: unknown key; did you mean 'simulation'\?"),
-    ({"simulation": {"tff": 1.0}}, r"simulation\.tff: unknown key; did you mean 'tf'\?"),
-    ({"fingers": {"thumb": {"masess": [1, 1]}}}, r"fingers\.thumb\.masess: unknown key; did you mean 'masses'\?"),
-    (
-        {"zzzz": 1},
-        r"zzzz: unknown key; expected one of \['conditions', 'controllers', 'figures', 'fingers', .*'simulation'\]",
-    ),
-    ({"simulation": 3}, r"simulation: must be a table, got 3"),
-    ({"fingers": {"middle": {}}}, r"fingers\.middle: unknown finger; expected one of \['index', 'thumb'\]"),
-    ({"schema_version": 2}, r"schema_version: must be 1, got 2"),
-    ({"simulation": {"tf": 0.0}}, r"simulation\.tf: must be greater than simulation\.t0 = 0\.0, got 0\.0"),
-    ({"simulation": {"t0": 30.0}}, r"simulation\.tf: must be greater than simulation\.t0 = 30\.0, got 20\.0"),
-    ({"simulation": {"gravity": NAN}}, r"simulation\.gravity: must be finite, got nan"),
-    ({"simulation": {"rtol": INF}}, r"simulation\.rtol: must be finite, got inf"),
-    ({"simulation": {"tf": -INF}}, r"simulation\.tf: must be finite, got -inf"),
-    ({"simulation": {"dt_out": 0}}, r"simulation\.dt_out: must be > 0, got 0"),
-    ({"simulation": {"dt_out": 30.0}}, r"simulation\.dt_out: must be at most tf - t0 = 20\.0, got 30\.0"),
-    ({"simulation": {"gravity": -1}}, r"simulation\.gravity: must be >= 0, got -1"),
-    ({"simulation": {"atol": 0.0}}, r"simulation\.atol: must be > 0, got 0\.0"),
-    ({"simulation": {"t0": "a"}}, r"simulation\.t0: must be a number, got 'a'"),
-    ({"simulation": {"t0": True}}, r"simulation\.t0: must be a number, got True"),
-    ({"fingers": {"thumb": {"masses": [-0.1, 0.03]}}}, r"fingers\.thumb\.masses\[0\]: must be > 0, got -0\.1"),
-    ({"fingers": {"thumb": {"lengths": [0.04, 0.0]}}}, r"fingers\.thumb\.lengths\[1\]: must be > 0, got 0\.0"),
-    ({"fingers": {"thumb": {"inertias": [-1e-6, 1e-6]}}}, r"fingers\.thumb\.inertias\[0\]: must be > 0"),
-    ({"fingers": {"thumb": {"lengths": [0.04, INF]}}}, r"fingers\.thumb\.lengths\[1\]: must be finite, got inf"),
-    ({"fingers": {"thumb": {"masses": [0.1]}}}, r"fingers\.thumb\.masses: must have 2 entries, got 1"),
-    ({"fingers": {"thumb": {"masses": 0.1}}}, r"fingers\.thumb\.masses: must be a list of numbers, got 0\.1"),
-    (
-        {"fingers": {"thumb": {"com": [0.05, 0.02]}}},
-        r"fingers\.thumb\.com\[0\]: must lie on the link, in \[0, 0\.04\] m, got 0\.05",
-    ),
-    ({"fingers": {"thumb": {"com": [-0.01, 0.02]}}}, r"fingers\.thumb\.com\[0\]: must be >= 0, got -0\.01"),
-    (
-        {"fingers": {"thumb": {"joint_limits_deg": [[90, 0], [-80, 0]]}}},
-        r"fingers\.thumb\.joint_limits_deg\[0\]: must have lower < upper, got \[90\.0, 0\.0\]",
-    ),
-    (
-        {"fingers": {"thumb": {"joint_limits_deg": [[0, 90]]}}},
-        r"fingers\.thumb\.joint_limits_deg: must be a list of 2 \[lower, upper\] pairs",
-    ),
-    (
-        {"fingers": {"thumb": {"joint_limits_deg": [[0, 90], [-80]]}}},
-        r"fingers\.thumb\.joint_limits_deg\[1\]: must have 2 entries",
-    ),
-    ({"fingers": {"thumb": {"base": [0.0]}}}, r"fingers\.thumb\.base: must have 2 entries, got 1"),
-    (
-        {"fingers": {"index": {"coupling": [[1, 0], [0, 1]]}}},
-        r"fingers\.index\.coupling: must be a 3x2 matrix \(list of 3 rows of 2 numbers\), got 2 rows",
-    ),
-    (
-        {"fingers": {"index": {"coupling": [[1, 0], [1, 0], [1, 0]]}}},
-        r"fingers\.index: `coupling` must be finite with full column rank",
-    ),
-    ({"fingers": {"thumb": {"ik": 3}}}, r"fingers\.thumb\.ik: must be the name of an inverse-kinematics method, got 3"),
-    ({"ik": {"hybrid": 1}}, r"ik\.hybrid: must be the name of an inverse-kinematics method or \"none\", got 1"),
-    ({"ik": {"anfis": {"seed": -1}}}, r"ik\.anfis\.seed: must be an integer >= 0, got -1"),
-    ({"ik": {"ga": {"seed": 1.5}}}, r"ik\.ga\.seed: must be an integer >= 0, got 1\.5"),
-    ({"ik": {"anfis": {"epochs": NAN}}}, r"ik\.anfis\.epochs: must be an integer >= 1, got nan"),
-    ({"ik": {"ga": {"popsize": True}}}, r"ik\.ga\.popsize: must be an integer >= 1, got True"),
-    ({"fingers": {"thumb": {"initial_q": [0, NAN]}}}, r"fingers\.thumb\.initial_q\[1\]: must be finite, got nan"),
-    (
-        {"fingers": {"thumb": {"trajectory": {"start": [1, 2, 3]}}}},
-        r"fingers\.thumb\.trajectory\.start: must have 2 entries, got 3",
-    ),
-    ({"controllers": {"pid": {"kp": -1}}}, r"controllers\.pid\.kp: must be >= 0, got -1"),
-    (
-        {"controllers": {"lqr": {"allow_indefinite_q": "yes"}}},
-        r"controllers\.lqr\.allow_indefinite_q: must be true or false, got 'yes'",
-    ),
-    (
-        {"controllers": {"lqr": {"allow_indefinite_q": False}}},
-        r"controllers\.lqr\.index\.Q: must be positive semidefinite; its smallest eigenvalue is -1\.226 "
-        r"\(set controllers\.lqr\.allow_indefinite_q = true",
-    ),
-    (
-        _lqr("thumb", Q=[[1.0, 1, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
-        r"controllers\.lqr\.thumb\.Q: must be symmetric; max \|M - M'\| is 1",
-    ),
-    (_lqr("thumb", Q=np.eye(3).tolist()), r"controllers\.lqr\.thumb\.Q: must be a 4x4 matrix"),
-    (
-        _lqr("thumb", Q=[[1.0, NAN, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]),
-        r"thumb\.Q\[0\]\[1\]: must be finite",
-    ),
-    (
-        _lqr("thumb", R=[[0.0, 0], [0, 1]]),
-        r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is 0",
-    ),
-    (
-        _lqr("thumb", R=[[-1.0, 0], [0, 1]]),
-        r"controllers\.lqr\.thumb\.R: must be positive definite; its smallest eigenvalue is -1",
-    ),
-    (_lqr("thumb", R=[[1.0, 0.5], [0, 1]]), r"controllers\.lqr\.thumb\.R: must be symmetric"),
-    (
-        _lqr("thumb", R=[[1.0, 0]]),
-        r"controllers\.lqr\.thumb\.R: must be a 2x2 matrix \(list of 2 rows of 2 numbers\), got 1 rows",
-    ),
-    (_lqr("thumb", F=np.diag([1.0, -1, 1, 1]).tolist()), r"controllers\.lqr\.thumb\.F: must be positive semidefinite"),
-    ({"controllers": {"lqr": {"thumb": "x"}}}, r"controllers\.lqr\.thumb: must be a table, got 'x'"),
-    ({"figures": {"object_side": 0}}, r"figures\.object_side: must be > 0, got 0"),
-    ({"figures": {"object_center": [0.0]}}, r"figures\.object_center: must have 2 entries, got 1"),
-]
+def test_replace_with_plain_dicts_freezes_them(paper):
+    # callers (a gain sweep) rebuild sections as dicts of their own: the scenario still hashes
+    w = paper.lqr["thumb"]
+    same = dataclasses.replace(paper, lqr={**paper.lqr, "thumb": LQRWeights(Q=w.Q * 1.0, R=w.R, F=w.F)})
+    assert same == paper and hash(same) == hash(paper)
+    assert not isinstance(same.lqr, dict) and isinstance(same.lqr, Mapping)
+    changed = dataclasses.replace(paper, lqr={**paper.lqr, "thumb": LQRWeights(Q=w.Q * 2.0, R=w.R, F=w.F)})
+    assert changed != paper
 
 
-@pytest.mark.parametrize(("data", "match"), BAD, ids=[m[:48] for _, m in BAD])
-def test_bad_scenario_values_raise_with_key_path(data, match):
-    with pytest.raises(ScenarioError, match=match) as info:
-        scenario_from_dict(data)
-    assert isinstance(info.value, SmarthandError)
-    assert info.value.errors and str(info.value) == "; ".join(info.value.errors)
+# --- unequal when anything a run reads differs -----------------------------------------------------
 
 
-def test_not_a_table():
-    with pytest.raises(ScenarioError, match=r"scenario must be a table, got \[1\]"):
-        scenario_from_dict([1])
+def _tuned(**gains):
+    return {name: PIDGains(*g) for name, g in gains.items()}
 
 
-def test_every_problem_is_reported_at_once():
-    data = {
-        "simulation": {"tff": 1.0, "gravity": -1.0},
-        "fingers": {"thumb": {"masses": [-1.0, 1.0]}},
-        "controllers": {"pid": {"kd": "x"}},
-    }
-    with pytest.raises(ScenarioError) as info:
-        scenario_from_dict(data)
-    keys = sorted(e.split(":")[0] for e in info.value.errors)
-    assert keys == ["controllers.pid.kd", "fingers.thumb.masses[0]", "simulation.gravity", "simulation.tff"]
+CHANGES = {
+    "a mass": {"fingers": {"thumb": {"masses": [0.0431, 0.031]}}},
+    "a Q entry": {"controllers": {"lqr": {"thumb": {"Q": (np.eye(4) * 10.0 + np.diag([0, 0, 0, 1e-9])).tolist()}}}},
+    "an R entry": {"controllers": {"lqr": {"index": {"R": (np.eye(3) / 29).tolist()}}}},
+    "a condition": {"conditions": {"model": {"mass": 0.1}}},
+    "a disturbance": {"conditions": {"disturbance": {"constant": 1e-3}}},
+    "a PID gain": {"controllers": {"pid": {"kd": 101.0}}},
+    "a torque PID gain": {"controllers": {"pid_torque": {"thumb": {"kp": [1.0, 2.0]}}}},
+    "an IK option": {"ik": {"anfis": {"seed": 1}}},
+    "a path": {"fingers": {"index": {"trajectory": {"end": [0.011, 0.060]}}}},
+    "the horizon": {"simulation": {"tf": 19.0}},
+}
 
 
-def test_a_user_q_does_not_inherit_the_presets_permission():
-    # the paper preset allows its own indefinite Q; a mapping that brings its own Q must opt in itself
-    bad_q = np.diag([1.0, 1.0, -2.0, 1.0]).tolist()
-    with pytest.raises(ScenarioError, match=r"thumb\.Q: must be positive semidefinite; its smallest eigenvalue is -2"):
-        scenario_from_dict({"controllers": {"lqr": {"thumb": {"Q": bad_q}}}})
-    # overriding another weight keeps the preset's own (indefinite) index Q accepted
-    sc = scenario_from_dict({"controllers": {"lqr": {"index": {"F": np.zeros((6, 6)).tolist()}}}})
-    assert np.linalg.eigvalsh(sc.lqr["index"].Q)[0] < 0
+@pytest.mark.parametrize("change", sorted(CHANGES))
+def test_changing_a_numeric_field_makes_scenarios_unequal(change, paper):
+    sc = scenario_from_dict(CHANGES[change])
+    assert sc != paper and paper != sc
+    assert len({sc, paper}) == 2
 
 
-def test_indefinite_q_refused_for_a_user_q_when_not_allowed():
-    bad_q = np.diag([1.0, 1.0, -2.0, 1.0]).tolist()
-    with pytest.raises(ScenarioError, match=r"thumb\.Q: must be positive semidefinite; its smallest eigenvalue is -2"):
-        scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": False, "thumb": {"Q": bad_q}}}})
+def test_tuned_gains_take_part_in_equality_and_hashing(paper):
+    assert paper.tuned_pid == {} and isinstance(paper.tuned_pid, Mapping)
+    a = dataclasses.replace(paper, tuned_pid=_tuned(thumb=(50.0, 20.0, 10.0)))
+    b = dataclasses.replace(default_scenario(), tuned_pid=_tuned(thumb=(50.0, 20.0, 10.0)))
+    assert a == b and hash(a) == hash(b)
+    assert a != paper
+    assert a != dataclasses.replace(paper, tuned_pid=_tuned(thumb=(50.0, 20.0, 10.5)))
+    assert a != dataclasses.replace(paper, tuned_pid=_tuned(index=(50.0, 20.0, 10.0)))
+    assert a.tuned_pid["thumb"].kd == 10.0
 
 
-def test_indefinite_terminal_weight_message_does_not_suggest_a_switch_that_ignores_it():
-    # allow_indefinite_q only relaxes Q; an indefinite F is refused even with it, so its message
-    # must not tell the user to set it
-    bad_f = np.diag([1.0, -1.0, 1.0, 1.0]).tolist()
-    with pytest.raises(ScenarioError, match=r"controllers\.lqr\.thumb\.F: must be positive semidefinite") as info:
-        scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": True, "thumb": {"F": bad_f}}}})
-    (msg,) = info.value.errors
-    assert "allow_indefinite_q" not in msg
+@pytest.mark.parametrize(
+    ("tuned", "match"),
+    [
+        ({"middle": PIDGains(1.0, 1.0, 1.0)}, r"tuned_pid: must map finger names \['index', 'thumb'\] to PIDGains, "),
+        ({"thumb": (1.0, 1.0, 1.0)}, r"tuned_pid\.thumb: must be a PIDGains, got \(1\.0, 1\.0, 1\.0\)"),
+    ],
+)
+def test_tuned_gains_of_an_unknown_finger_or_type_are_refused(tuned, match, paper):
+    with pytest.raises(ScenarioError, match=match):
+        dataclasses.replace(paper, tuned_pid=tuned)
 
 
-def test_unreadable_file(tmp_path):
-    missing = tmp_path / "missing.toml"
-    with pytest.raises(ScenarioError, match=r"cannot read scenario file '.*missing\.toml': No such file or directory"):
-        load_scenario(missing)
-    with pytest.raises(ScenarioError, match=r"cannot read scenario file"):
-        load_scenario(tmp_path)  # a directory
+def _base_mapping() -> dict:
+    """The packaged mapping, with every leaf free to change: sampled control (so that noise, rate limits and
+    delays may be set) and positive definite LQR state weights (so that `allow_indefinite_q` may be false)."""
+    data = tomllib.loads(default_scenario_text())
+    data["conditions"]["control"]["rate"] = 1000.0
+    data["conditions"]["actuator"]["torque_limit"] = 1.0
+    data["conditions"]["actuator"]["rate_limit"] = 100.0
+    for name, n in (("thumb", 2), ("index", 3)):
+        data["controllers"]["lqr"][name]["Q"] = (np.eye(2 * n) * 10.0).tolist()
+    return data
 
 
-def test_invalid_toml(tmp_path):
-    path = tmp_path / "bad.toml"
-    path.write_text("schema_version = 1\n[simulation\n", encoding="utf-8")
-    with pytest.raises(ScenarioError, match=r"scenario file '.*bad\.toml' is not valid TOML: Expected"):
-        load_scenario(path)
+def _leaves(node, path=()):
+    """Paths of every scalar of `node` (a symmetric matrix entry with its mirror, as one leaf)."""
+    if isinstance(node, dict):
+        for key, value in node.items():
+            yield from _leaves(value, (*path, key))
+    elif isinstance(node, list) and node and all(isinstance(r, list) for r in node) and path[-1] in ("Q", "R", "F"):
+        for i in range(len(node)):
+            for j in range(i, len(node)):
+                yield (*path, (i, j))
+    elif isinstance(node, list):
+        for i, value in enumerate(node):
+            yield from _leaves(value, (*path, i))
+    else:
+        yield path
 
 
-def test_file_not_utf8_is_a_scenario_error(tmp_path):
-    # "Raises ScenarioError if the file cannot be read": a Latin-1 file cannot be read as UTF-8
-    path = tmp_path / "latin1.toml"
-    path.write_bytes("# r\xe9glages\nschema_version = 1\n".encode("latin-1"))
-    with pytest.raises(ScenarioError, match=r"latin1\.toml"):
-        load_scenario(path)
+def _set(data, path, value):
+    *head, last = path
+    node = functools.reduce(lambda n, k: n[k], head, data)
+    if isinstance(last, tuple):
+        i, j = last
+        node[i][j] = node[j][i] = value
+    else:
+        node[last] = value
+
+
+def _get(data, path):
+    *head, last = path
+    node = functools.reduce(lambda n, k: n[k], head, data)
+    return node[last[0]][last[1]] if isinstance(last, tuple) else node[last]
+
+
+def _candidates(value):
+    if isinstance(value, bool):
+        return [not value]
+    if isinstance(value, int):
+        return [value + 1, value - 1]
+    if isinstance(value, float):
+        if not math.isfinite(value):
+            return [1.0]
+        if value == 0.0:
+            return [1e-6, -1e-6]
+        return [value * (1 + 1e-6), value * (1 - 1e-6)]
+    return [c for c in ("gbell", "polar", "ga", "newton", "none", "pd") if c != value]
+
+
+BASE = _base_mapping()
+LEAVES = [p for p in _leaves(BASE) if p != ("schema_version",)]
+
+
+def test_the_exhaustive_leaf_list_covers_every_section():
+    assert {p[0] for p in LEAVES} == set(BASE) - {"schema_version"}
+    assert len(LEAVES) > 150
+
+
+def test_every_leaf_a_scenario_reads_takes_part_in_equality():
+    # nothing from the input is left out of `==` and `hash` except the record `raw`
+    base = scenario_from_dict(BASE)
+    unchanged = []
+    for path in LEAVES:
+        for value in _candidates(_get(BASE, path)):
+            data = copy.deepcopy(BASE)
+            _set(data, path, value)
+            try:
+                sc = scenario_from_dict(data)
+            except ScenarioError:
+                continue
+            if sc == base or hash(sc) == hash(base):
+                unchanged.append(path)
+            break
+        else:
+            pytest.fail(f"no valid change found for {path}")
+    assert unchanged == []
+
+
+def test_a_scenario_is_an_lru_cache_key(paper):
+    calls = []
+
+    @functools.lru_cache(maxsize=4)
+    def horizon(scenario):
+        calls.append(scenario)
+        return scenario.tf - scenario.t0
+
+    assert horizon(paper) == horizon(default_scenario()) == 20.0
+    assert horizon(scenario_from_dict({"simulation": {"tf": 4.0}})) == 4.0
+    assert horizon(dataclasses.replace(paper, tuned_pid=_tuned(index=(1.0, 2.0, 3.0)))) == 20.0
+    assert len(calls) == 3
+
+
+# --- read-only data ------------------------------------------------------------------------------
+
+
+def test_weights_are_read_only_arrays_usable_as_matrices(paper):
+    w = paper.lqr["index"]
+    for M in (w.Q, w.R, w.F):
+        assert isinstance(M, np.ndarray) and M.dtype == np.float64 and not M.flags.writeable
+    with pytest.raises(ValueError, match="read-only"):
+        w.Q[0, 0] = 1.0
+    x = np.ones(6)
+    assert float(x @ w.Q @ x) == float(np.sum(w.Q))
+    assert (w.Q * 2.0).flags.writeable  # arithmetic gives ordinary arrays
+
+
+def test_weights_copy_the_callers_arrays():
+    Q, R, F = np.eye(2), np.eye(1), np.zeros((2, 2))
+    w = LQRWeights(Q=Q, R=R, F=F)
+    assert Q.flags.writeable  # the caller's array is not frozen
+    Q[0, 0] = 5.0
+    assert w.Q[0, 0] == 1.0
+    assert w == LQRWeights(Q=np.eye(2), R=np.eye(1), F=np.zeros((2, 2)))
+    assert hash(w) == hash(LQRWeights(Q=np.eye(2), R=np.eye(1), F=np.zeros((2, 2))))
+
+
+def test_weights_compare_shape_dtype_and_every_bit():
+    w = LQRWeights(Q=np.eye(2), R=np.eye(1), F=np.zeros((2, 2)))
+    assert w != LQRWeights(Q=np.eye(2), R=np.eye(1), F=np.zeros((1, 4)))  # same bytes, another shape
+    one_ulp = np.diag([1.0, np.nextafter(1.0, 2.0)])
+    assert w != LQRWeights(Q=one_ulp, R=np.eye(1), F=np.zeros((2, 2)))
+    assert w != LQRWeights(Q=np.eye(2, dtype=np.float32), R=np.eye(1), F=np.zeros((2, 2)))
+    assert w != "not weights"
+
+
+def test_mappings_are_read_only():
+    sc = default_scenario()  # not the shared fixture: today's dicts would be changed in place
+    with pytest.raises(TypeError):
+        sc.fingers["thumb"] = sc.fingers["index"]
+    with pytest.raises(TypeError):
+        sc.ik_options["anfis"]["seed"] = 3
+    assert sc.fingers == dict(sc.fingers) and list(sc.fingers) == ["thumb", "index"]
+    assert dict(sc.ik_options["anfis"])["seed"] == 0
+
+
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: PathSpec((0.0, 0.1), (0.1, 0.0)),
+        lambda: PIDGains(1.0, 2.0, 3.0),
+        lambda: JointGains((1.0, 2.0), (0.0, 0.0), (3.0, 4.0)),
+        lambda: PIDTuning((1.0, 2.0), (1.0, 2.0), (1.0, 2.0), seed=0, popsize=5, maxiter=10),
+        lambda: default_scenario().fingers["index"],
+        lambda: Finger("f", (0.04,), (0.04,), (6e-6,), ((0.0, 1.0),)),
+        lambda: ModelError(mass=0.1),
+        lambda: SensorNoise(q_noise=1e-3, seed=3),
+        lambda: Actuator(torque_limit=0.5),
+        lambda: Disturbance(amplitude=0.01, frequency=2.0),
+        lambda: Sampling(rate=100.0, delay=1e-3),
+        lambda: Conditions(sensor=SensorNoise(q_noise=1e-3), control=Sampling(rate=100.0)),
+    ],
+    ids=lambda make: type(make()).__name__,
+)
+def test_every_part_of_a_scenario_is_a_value(make):
+    a, b = make(), make()
+    assert a is not b and a == b and hash(a) == hash(b)
+
+
+def test_finger_setup_compares_its_finger_by_value(paper):
+    setup = paper.fingers["thumb"]
+    heavier = dataclasses.replace(setup, finger=dataclasses.replace(setup.finger, masses=(0.05, 0.031)))
+    assert heavier != setup
+    assert isinstance(setup, FingerSetup)

@@ -58,7 +58,7 @@ def test_integrator_convergence(paper):
 
 def test_paper_claims(paper):
     # PID overshoots (30 % from the closed form) and oscillates; the LQR does not.
-    from smarthand.analysis import tracking_metrics
+    from smarthand.simulation.metrics import tracking_metrics
 
     for finger in ("thumb", "index"):
         pid = tracking_metrics(*_te(simulate_scenario(paper, finger, "pid")))

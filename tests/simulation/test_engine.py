@@ -6,20 +6,14 @@ import numpy as np
 import pytest
 
 from smarthand import SmarthandError
-from smarthand.analysis import tracking_metrics
-from smarthand.control import CONTROLLERS, make_controller
+from smarthand.analysis.robustness import perturbed_runs
+from smarthand.control import CONTROLLERS, compiled_controllers, make_controller
 from smarthand.dynamics.codegen import dynamics_parameters
 from smarthand.models import Finger
 from smarthand.simulation import SimulationDivergedError, scenario_reference, simulate, simulate_scenario
-from smarthand.simulation.compiled import (
-    COMPILED_CONTROLLERS,
-    BatchRun,
-    perturbed_runs,
-    simulate_batch,
-    simulate_compiled,
-    step_grid,
-)
-from smarthand.simulation.compiled.engine import reference_table
+from smarthand.simulation.compiled import BatchRun, simulate_batch, simulate_compiled, step_grid
+from smarthand.simulation.compiled.tables import reference_table
+from smarthand.simulation.metrics import tracking_metrics
 
 # Compiled RK4 at dt = 1 ms against DOP853 at rtol 1e-10 / atol 1e-12. The RK4 error at 1 ms is
 # ~5e-9 rad on the paper's runs (see docs/benchmarks-engine.md); the promise is 1e-6 rad.
@@ -36,7 +30,7 @@ def refs(short_paper):
 
 
 def test_every_registered_controller_has_a_compiled_kernel():
-    assert set(CONTROLLERS) <= set(COMPILED_CONTROLLERS)
+    assert compiled_controllers() == sorted(CONTROLLERS)
 
 
 @pytest.mark.parametrize("controller", sorted(CONTROLLERS))
@@ -176,7 +170,7 @@ def test_reference_table_reproduces_the_joint_reference(refs):
 
 def test_kernel_cache_follows_the_kernel_code_and_the_model(tmp_path, monkeypatch):
     from smarthand.dynamics import codegen
-    from smarthand.simulation.compiled import engine
+    from smarthand.simulation.compiled import kernel_module as engine
 
     monkeypatch.setenv("SMARTHAND_CACHE_DIR", str(tmp_path))
     first = engine.kernels.__wrapped__(2)

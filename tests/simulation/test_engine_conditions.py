@@ -7,7 +7,7 @@ import pytest
 from smarthand import SmarthandError
 from smarthand.dynamics.numeric import mass_matrix, nonlinear_terms
 from smarthand.models.conditions import Actuator, Conditions, Disturbance, ModelError, Sampling, SensorNoise
-from smarthand.models.scenario import scenario_from_dict
+from smarthand.models.scenario_validation import scenario_from_dict
 from smarthand.simulation import scenario_reference, simulate_scenario
 from smarthand.simulation.compiled import BatchRun, simulate_batch, simulate_compiled
 
@@ -184,7 +184,7 @@ def test_control_period_sets_the_step():
 
 
 def test_step_divides_the_control_period_and_the_output_sampling():
-    from smarthand.simulation.compiled.engine import _run_step
+    from smarthand.simulation.grid import control_step as _run_step
 
     c = sampled(rate=1000.0)
     assert _run_step(1e-3, c, 0.01, False) == pytest.approx(1e-3)

@@ -159,3 +159,21 @@ def test_bad_boundary_data(override, match):
         cubic_coefficients(kw["t0"], kw["p0"], kw["v0"], kw["tf"], kw["pf"], kw["vf"])
     with pytest.raises(SmarthandError, match=match):
         cubic_trajectory(kw["t0"], kw["p0"], kw["v0"], kw["tf"], kw["pf"], kw["vf"])
+
+
+# --- messages the rest of this module does not match (from the message audit, tests/test_messages.py) ----
+
+
+def test_a_non_numeric_time_is_refused():
+    with pytest.raises(SmarthandError, match=r"`t0` and `tf` must be numbers \[s\], got 'a' and 1\.0"):
+        cubic_coefficients("a", [0.0], [0.0], 1.0, [1.0], [0.0])
+
+
+def test_tf_equal_to_t0_is_refused():
+    with pytest.raises(SmarthandError, match=r"`tf` must be a finite time greater than `t0` = 1\.0, got 1\.0"):
+        cubic_coefficients(1.0, [0.0], [0.0], 1.0, [1.0], [0.0])
+
+
+def test_time_matrix_singular_in_floating_point():
+    with pytest.raises(SmarthandError, match=r"the time matrix T of eq\. 5 is singular in floating point"):
+        cubic_coefficients(1e110, [0.0], [0.0], 2e110, [1.0], [0.0])  # t0**3 overflows

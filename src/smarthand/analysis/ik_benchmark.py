@@ -54,6 +54,17 @@ class IKBenchmarkRow:
 def held_out_targets(finger: Finger, n: int, rng: np.random.Generator | int | None) -> tuple[np.ndarray, np.ndarray]:
     """``n`` configurations uniform over the joint-limited box and their fingertip positions.
 
+    The independent coordinates are drawn uniformly over ``finger.independent_limits`` and mapped to joint
+    angles by the coupling, :math:`q = S\\theta`.
+
+    Parameters
+    ----------
+    finger : Finger
+    n : int
+        Number of configurations.
+    rng : numpy.random.Generator or int or None
+        Random source, or a seed for `numpy.random.default_rng`.
+
     Returns
     -------
     q : ndarray, shape (n, n_joints)

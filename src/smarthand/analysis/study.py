@@ -8,12 +8,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from smarthand._validation import SmarthandError
-from smarthand.analysis.metrics import Metrics, tracking_metrics
-from smarthand.control.controllers import lqr_riccati
+from smarthand.analysis.tuning import tune_scenario
 from smarthand.control.error_response import pid_overshoot_pct, pid_poles
+from smarthand.control.gains import lqr_riccati
 from smarthand.control.riccati import definiteness
 from smarthand.models.scenario import Scenario
-from smarthand.simulation.closed_loop import SimulationResult, scenario_reference, simulate_scenario
+from smarthand.simulation import SimulationResult, scenario_reference, simulate_compiled, simulate_scenario
+from smarthand.simulation.metrics import Metrics, tracking_metrics
 
 #: Simulation routes of a study: the compiled fixed-step engine, or the adaptive SciPy reference.
 ENGINES = ("compiled", "scipy")
@@ -49,7 +50,21 @@ class StudyResult:
 
 
 def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
-    """Definiteness of every LQR weight of `scenario`, and the warnings it calls for."""
+    """Definiteness of every LQR weight of `scenario`, and the warnings it calls for.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its ``lqr`` weights, one set per finger, are checked.
+
+    Returns
+    -------
+    checks : dict
+        ``finger -> {"Q" | "R" | "F" -> {"definiteness": str, "min_eigenvalue": float}}``, with the
+        definiteness as `smarthand.control.riccati.definiteness` names it.
+    warnings : list of str
+        One per finger whose ``Q`` is indefinite.
+    """
     out: dict = {}
     warnings: list[str] = []
     for name, w in scenario.lqr.items():
@@ -88,7 +103,7 @@ def run_study(
     ----------
     scenario : Scenario
     controllers : sequence of str
-        Registered controller names.
+        Registered controller names (``pid_ga`` is tuned first, `smarthand.analysis.tuning.tune_scenario`).
     fingers : sequence of str, optional
         Default: every finger of the scenario.
     ik : str, optional
@@ -104,17 +119,16 @@ def run_study(
     progress : callable, optional
         Called as ``progress(key, result)`` after each run.
     """
-    # imported here: the compiled engine's batch reports these metrics, so it imports this package
-    from smarthand.simulation.compiled import lqr_riccati_fast, simulate_compiled
-
     if engine not in ENGINES:
         raise SmarthandError(f"`engine` must be one of {list(ENGINES)}, got {engine!r}")
     fingers = list(scenario.fingers) if fingers is None else list(fingers)
+    if "pid_ga" in controllers:
+        scenario = tune_scenario(scenario, fingers)
     weights, warnings = weight_checks(scenario)
     riccati = {}
     for name in fingers:
         if "lqr" in controllers:
-            ric = lqr_riccati_fast(scenario, name) if engine == "compiled" else lqr_riccati(scenario, name)
+            ric = lqr_riccati(scenario, name, solver="fast" if engine == "compiled" else "dop853")
             riccati[name] = {
                 "success": ric.success,
                 "max_asymmetry": ric.max_asymmetry,

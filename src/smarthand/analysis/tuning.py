@@ -20,15 +20,18 @@ optimum finite.
 from __future__ import annotations
 
 import threading
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
+from functools import lru_cache
 
 import numpy as np
 from scipy.optimize import differential_evolution
 
 from smarthand._validation import SmarthandError
 from smarthand.models.scenario import PIDGains, Scenario
+from smarthand.simulation.compiled import BatchRun, simulate_batch
 
-__all__ = ["DIVERGED_COST", "PIDTuningResult", "integral_squared_error", "tune_pid"]
+__all__ = ["DIVERGED_COST", "PIDTuningResult", "integral_squared_error", "tune_pid", "tune_scenario"]
 
 #: Cost of a candidate whose closed loop diverged [rad^2 s].
 DIVERGED_COST = 1e6
@@ -62,12 +65,27 @@ class PIDTuningResult:
 
 
 def integral_squared_error(rms, span: float):
-    """:math:`\\sum_j \\int e_j^2 dt` from the per-joint RMS errors [rad] over `span` [s], shape (..., n) -> (...)."""
+    """:math:`\\sum_j \\int e_j^2 dt` from the per-joint RMS errors over `span`.
+
+    Parameters
+    ----------
+    rms : array_like, shape (..., n)
+        RMS tracking error of each joint [rad]; NaN entries are left out of the sum.
+    span : float
+        Length of the run the RMS errors were taken over [s].
+
+    Returns
+    -------
+    J : ndarray or float, shape (...)
+        :math:`\\sum_j \\mathrm{rms}_j^2 \\cdot \\mathrm{span}` [rad^2 s].
+    """
     rms = np.asarray(rms, dtype=float)
     return np.nansum(rms**2, axis=-1) * span
 
 
-_MEMO: dict[tuple, PIDTuningResult] = {}
+# One tuning at a time per process, so that concurrent callers of the same scenario wait for its result. The
+# tuning runs batches (which take the engine's batch lock); no batch ever tunes, so the two locks are always
+# taken in this order and cannot deadlock.
 _LOCK = threading.Lock()
 
 
@@ -79,6 +97,7 @@ def tune_pid(scenario: Scenario, finger_name: str, *, dt: float = 1e-3) -> PIDTu
     scenario : Scenario
         Its ``pid_ga`` holds the bounds, seed and budget; its conditions are those tuned for.
     finger_name : str
+        A key of ``scenario.fingers``.
     dt : float
         RK4 step of the closed loops [s].
 
@@ -93,21 +112,46 @@ def tune_pid(scenario: Scenario, finger_name: str, *, dt: float = 1e-3) -> PIDTu
     """
     if finger_name not in scenario.fingers:
         raise SmarthandError(f"`finger` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
-    # everything the closed loops depend on (fields, not `raw`: a scenario changed with `replace` keeps its key honest)
-    sc = scenario
-    key = repr((sc.fingers[finger_name], sc.conditions, sc.pid_ga, sc.t0, sc.tf, sc.dt_out, sc.gravity, sc.ik_options))
-    key = (key, finger_name, dt)
-    with _LOCK:  # one tuning at a time per process: concurrent callers of the same scenario wait for its result
-        if key not in _MEMO:
-            _MEMO[key] = _tune(scenario, finger_name, dt)
-            if len(_MEMO) > 64:
-                _MEMO.pop(next(iter(_MEMO)))
-        return _MEMO[key]
+    # what cannot change the PID's closed loops is normalised away, so that e.g. a tuned scenario hits the memo
+    key = replace(scenario, tuned_pid={}, compare=(), pid=PIDGains(1.0, 1.0, 1.0))
+    with _LOCK:
+        return _tune(key, finger_name, float(dt))
 
 
+def tune_scenario(scenario: Scenario, fingers: Sequence[str] | None = None, *, dt: float = 1e-3) -> Scenario:
+    """The scenario with GA-tuned PID gains for `fingers` in ``tuned_pid``: what the ``pid_ga`` controller runs.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    fingers : sequence of str, optional
+        Fingers to tune; default all of the scenario's.
+    dt : float
+        RK4 step of the tuning's closed loops [s].
+
+    Returns
+    -------
+    Scenario
+        Equal to `scenario` but for ``tuned_pid`` (gains already there for other fingers are kept).
+
+    Examples
+    --------
+    >>> import dataclasses, smarthand as sh
+    >>> from smarthand.analysis.tuning import tune_scenario
+    >>> short = dataclasses.replace(sh.default_scenario(), tf=2.0)
+    >>> tuned = tune_scenario(short, ["thumb"])
+    >>> sorted(tuned.tuned_pid)
+    ['thumb']
+    """
+    names = list(scenario.fingers) if fingers is None else list(fingers)
+    tuned = dict(scenario.tuned_pid)
+    for name in names:
+        tuned[name] = tune_pid(scenario, name, dt=dt).gains
+    return replace(scenario, tuned_pid=tuned)
+
+
+@lru_cache(maxsize=64)
 def _tune(scenario: Scenario, finger_name: str, dt: float) -> PIDTuningResult:
-    from smarthand.simulation.compiled import BatchRun, simulate_batch  # the engine sits after the analysis
-
     spec = scenario.pid_ga
     bounds = [tuple(np.log10(b)) for b in (spec.kp, spec.ki, spec.kd)]
     span = scenario.tf - scenario.t0

@@ -9,390 +9,29 @@ from __future__ import annotations
 
 import argparse
 import sys
-import time
-from pathlib import Path
-
-import numpy as np
 
 import smarthand
 from smarthand._validation import SmarthandError
-from smarthand.analysis.metrics import METRIC_NAMES, tracking_metrics
-from smarthand.analysis.study import ENGINES, StudyResult, run_study, weight_checks
-from smarthand.cli.output import (
-    atomic_directory,
-    atomic_file,
-    atomic_files,
-    csv_text,
-    json_text,
-    provenance,
-    uninterrupted,
-)
-from smarthand.cli.study import add_study_parsers
+from smarthand.analysis.study import ENGINES
+from smarthand.cli.config import cmd_config_show
+from smarthand.cli.equations import cmd_equations
+from smarthand.cli.ik import cmd_ik
+from smarthand.cli.ik_benchmark import cmd_ik_benchmark
+from smarthand.cli.output import TABLE_FORMATS
+from smarthand.cli.reproduce import cmd_reproduce
+from smarthand.cli.simulate import cmd_simulate
+from smarthand.cli.study import cmd_study_robustness, cmd_study_sweep
+from smarthand.cli.train_anfis import cmd_train_anfis
 from smarthand.control.controllers import CONTROLLERS
-from smarthand.kinematics.ik.base import IK_METHODS, make_ik_solver
-from smarthand.models.scenario import Scenario, ScenarioError, default_scenario_text
-from smarthand.simulation.closed_loop import scenario_ik_solver, validated_scenario
+from smarthand.kinematics.ik.base import IK_METHODS
+from smarthand.models.scenario import ScenarioError
+from smarthand.models.scenario_files import PRESETS
 
-__all__ = ["main"]
+__all__ = ["build_parser", "main"]
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
-FIGURES = {
-    "pid/thumb": "fig5_pid_thumb.png",
-    "pid/index": "fig6_pid_index.png",
-    "lqr/thumb": "fig7_lqr_thumb.png",
-    "lqr/index": "fig8_lqr_index.png",
-    "anfis+lqr/thumb": "fig9_anfis_lqr_thumb.png",
-    "anfis+lqr/index": "fig10_anfis_lqr_index.png",
-}
-_LABELS = {"pid": "PID controller", "lqr": "finite-time LQR", "anfis+lqr": "hybrid ANFIS + finite-time LQR"}
-_METRIC_HEADERS = {
-    "overshoot_pct": "overshoot [%]",
-    "settling_time_s": "settling [s]",
-    "rms_error_rad": "RMS e [rad]",
-    "iae_rad_s": "IAE [rad s]",
-    "final_error_rad": "e(tf) [rad]",
-    "peak_torque_Nm": "peak |tau| [N m]",
-    "effort_N2m2s": "effort [N^2 m^2 s]",
-}
-
-
-def _scenario(path: str | None) -> Scenario:
-    return validated_scenario(path)
-
-
-def _file_stem(key: str) -> str:
-    """``"anfis+lqr/thumb"`` -> ``"anfis_lqr_thumb"``."""
-    return key.replace("/", "_").replace("+", "_")
-
-
-def _fmt(v: float) -> str:
-    if not np.isfinite(v):
-        return "not settled"
-    return f"{v:.4g}"
-
-
-def metrics_table(study: StudyResult) -> str:
-    """A Markdown table: one row per run and joint."""
-    head = "| run | joint | " + " | ".join(_METRIC_HEADERS[k] for k in METRIC_NAMES) + " |"
-    lines = [head, "|" + "---|" * (len(METRIC_NAMES) + 2)]
-    for key, m in study.metrics.items():
-        d = m.as_dict()
-        for j in range(len(d["rms_error_rad"])):
-            lines.append(f"| {key} | q{j + 1} | " + " | ".join(_fmt(d[k][j]) for k in METRIC_NAMES) + " |")
-    return "\n".join(lines)
-
-
-def _metrics_markdown(study: StudyResult, scenario: Scenario) -> str:
-    pid = study.checks["pid_closed_form"]
-    lines = [
-        f"# smarthand reproduce — metrics (smarthand {smarthand.__version__})",
-        "",
-        f"Horizon {scenario.t0:g}–{scenario.tf:g} s, outputs every {scenario.dt_out:g} s; e = q_d − q. "
-        "Definitions: see `smarthand.analysis.metrics`.",
-        "",
-        metrics_table(study),
-        "",
-        "PID closed-form check (perfect feedback linearization): poles "
-        + ", ".join(f"{a:.5g}{b:+.5g}j" for a, b in zip(pid["poles_real"], pid["poles_imag"]))
-        + f"; predicted overshoot {pid['overshoot_pct']:.4f} % for every joint.",
-        "",
-    ]
-    for key, d in study.checks["hybrid_vs_exact_ik"].items():
-        lines.append(
-            f"Hybrid run {key}: desired angles within {d['max_abs_q_des_difference_rad']:.2g} rad and "
-            f"actual angles within {d['max_abs_q_difference_rad']:.2g} rad of the exact-IK LQR run."
-        )
-    lines.append("")
-    if study.warnings:
-        lines += ["## Warnings", ""] + [f"- {w}" for w in study.warnings] + [""]
-    return "\n".join(lines)
-
-
-def cmd_reproduce(args: argparse.Namespace) -> int:
-    scenario = _scenario(args.config)
-    # import here: Matplotlib is only needed for the figures
-    from smarthand.plotting.figures import plot_tracking, plot_workspace
-
-    out = Path(args.out)
-    _, warnings = weight_checks(scenario)
-    for w in warnings:
-        print(f"smarthand: warning: {w}", file=sys.stderr)
-    start = time.perf_counter()
-
-    def progress(key: str, res) -> None:
-        print(f"  ran {key:<12} ({res.nfev} dynamics evaluations, {time.perf_counter() - start:5.1f} s)", flush=True)
-
-    print(f"smarthand {smarthand.__version__}: reproducing the paper's study into {out}/")
-    with atomic_directory(out, force=args.force) as tmp:
-        study = run_study(
-            scenario, controllers=scenario.compare, ik=args.ik, engine=args.engine, dt=args.dt, progress=progress
-        )
-        (tmp / "runs").mkdir()
-        for key, res in study.runs.items():
-            atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
-        fingers = {name: s.finger for name, s in scenario.fingers.items()}
-        paths = {name: np.array([s.path.start, s.path.end]) for name, s in scenario.fingers.items()}
-        figs = {
-            "fig4_workspace.png": plot_workspace(
-                fingers, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
-            )
-        }
-        for key, res in study.runs.items():
-            ctrl, finger = key.split("/")
-            fname = FIGURES.get(key, f"fig_{_file_stem(key)}.png")
-            figs[fname] = plot_tracking(res, title=f"{_LABELS.get(ctrl, ctrl)}, {finger}")
-        for fname, fig in figs.items():
-            fig.savefig(tmp / fname, dpi=120)
-        payload = {
-            "runs": {k: m.as_dict() for k, m in study.metrics.items()},
-            "checks": study.checks,
-            "warnings": study.warnings,
-            **provenance(scenario, args),
-        }
-        atomic_file(tmp / "metrics.json", json_text(payload))
-        atomic_file(tmp / "metrics.md", _metrics_markdown(study, scenario))
-    print()
-    print(metrics_table(study))
-    print()
-    print(f"PID closed form: predicted overshoot {study.checks['pid_closed_form']['overshoot_pct']:.4f} % per joint")
-    print(f"wrote {out}/: " + ", ".join(sorted(figs)) + ", metrics.json, metrics.md, runs/*.csv")
-    return 0
-
-
-def cmd_simulate(args: argparse.Namespace) -> int:
-    from smarthand.simulation.closed_loop import simulate_scenario
-    from smarthand.simulation.compiled import simulate_compiled
-
-    scenario = _scenario(args.config)
-    _check_finger(scenario, args.finger)
-    _refuse_existing(args, Path(args.out), _sidecar(Path(args.out)))
-    if args.dt_out is not None and not (np.isfinite(args.dt_out) and 0 < args.dt_out <= scenario.tf - scenario.t0):
-        raise SmarthandError(f"--dt-out must be in (0, {scenario.tf - scenario.t0:g}] s, got {args.dt_out}")
-    if args.engine == "compiled":
-        res = simulate_compiled(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out, dt=args.dt)
-    else:
-        res = simulate_scenario(scenario, args.finger, args.controller, ik=args.ik, dt_out=args.dt_out)
-    if not res.success:
-        last = f"{res.t[-1]:.6g} s" if len(res.t) else "the first output sample"
-        print(
-            f"smarthand: error: the integrator stopped before tf (last sample at {last}): {res.message}; "
-            "nothing was written",
-            file=sys.stderr,
-        )
-        return 1
-    m = tracking_metrics(res.t, res.e, res.tau).as_dict()
-    _write_with_sidecar(
-        Path(args.out), csv_text(res), {"metrics": m, "success": res.success, "message": res.message}, scenario, args
-    )
-    print(
-        f"{args.controller}/{args.finger}: {len(res.t)} samples to {args.out}; "
-        f"RMS error {', '.join(f'{v:.4g}' for v in m['rms_error_rad'])} rad"
-    )
-    return 0
-
-
-def cmd_equations(args: argparse.Namespace) -> int:
-    from smarthand.dynamics.symbolic import format_equations
-
-    scenario = _scenario(args.config)
-    _check_finger(scenario, args.finger)
-    f = scenario.fingers[args.finger].finger
-    print(format_equations(f.n_joints, fmt=args.format, finger_name=args.finger))
-    c = "%" if args.format == "latex" else ""
-    print(
-        f"\n{c}Parameters of {args.finger!r}: L = {list(f.lengths)} m, m = {list(f.masses)} kg, "
-        f"I = {list(f.inertias)} kg m^2, r = {list(f.com)} m, g = {scenario.gravity} m/s^2"
-    )
-    return 0
-
-
-def _read_targets(path: str) -> np.ndarray:
-    try:
-        with open(path, encoding="utf-8") as fh:
-            header = fh.readline().strip().split(",")
-            if [h.strip() for h in header] != ["x", "y"]:
-                raise SmarthandError(
-                    f"--targets {path!r} must have the header 'x,y' (metres), got {','.join(header)!r}"
-                )
-            rows = []
-            for lineno, line in enumerate(fh, start=2):
-                if not line.strip():
-                    continue
-                try:
-                    x, y = (float(v) for v in line.split(","))
-                except ValueError:
-                    raise SmarthandError(
-                        f"--targets {path!r} line {lineno}: expected two numbers 'x,y', got {line.strip()!r}"
-                    ) from None
-                if not (np.isfinite(x) and np.isfinite(y)):
-                    raise SmarthandError(f"--targets {path!r} line {lineno}: coordinates must be finite, got {x}, {y}")
-                rows.append((x, y))
-    except UnicodeDecodeError:
-        raise SmarthandError(f"--targets {path!r} is not UTF-8 text") from None
-    if not rows:
-        raise SmarthandError(f"--targets {path!r} holds no target rows")
-    return np.array(rows)
-
-
-def _ik_solver(scenario: Scenario, finger: str, method: str, model: str | None):
-    if model is None:
-        return scenario_ik_solver(scenario, finger, method)
-    if method != "anfis":
-        raise SmarthandError(f"--model goes with --method anfis, got --method {method!r}")
-    from smarthand.kinematics.ik.anfis import ANFISIK
-
-    return ANFISIK.load(model, scenario.fingers[finger].finger)
-
-
-def cmd_ik(args: argparse.Namespace) -> int:
-    scenario = _scenario(args.config)
-    _check_finger(scenario, args.finger)
-    _refuse_existing(args, Path(args.out), _sidecar(Path(args.out)))
-    targets = _read_targets(args.targets)
-    res = _ik_solver(scenario, args.finger, args.method, args.model).solve(targets)
-    n = res.q.shape[1]
-    cols = ["x", "y"] + [f"q_{j + 1}" for j in range(n)] + ["position_error_m", "reachable"]
-    lines = [",".join(cols)]
-    for p, q, err, ok in zip(targets, res.q, res.position_error, res.reachable):
-        lines.append(",".join([f"{v:.17g}" for v in (*p, *q, err)] + ["true" if ok else "false"]))
-    _write_with_sidecar(
-        Path(args.out), "\n".join(lines) + "\n", {"success": res.success, "message": res.message}, scenario, args
-    )
-    n_bad = int(np.count_nonzero(~res.reachable))
-    print(
-        f"{args.method} inverse kinematics of {len(targets)} targets for {args.finger!r} to {args.out}: "
-        f"max position error {np.max(res.position_error):.3g} m; {n_bad} unreachable"
-    )
-    if n_bad:
-        print(
-            f"smarthand: warning: {n_bad} target(s) not reached within the joint limits (flagged reachable = false)",
-            file=sys.stderr,
-        )
-    return 0
-
-
-def cmd_train_anfis(args: argparse.Namespace) -> int:
-    from tqdm import tqdm
-
-    from smarthand.kinematics.ik.anfis import ANFISIK
-
-    scenario = _scenario(args.config)
-    _check_finger(scenario, args.finger)
-    finger = scenario.fingers[args.finger].finger
-    opts = dict(scenario.ik_options.get("anfis", {}))
-    seed = opts.pop("seed", 0)
-    out = Path(args.out or f"anfis-{args.finger}.npz")
-    _refuse_existing(args, out, _sidecar(out))
-    total = finger.n_independent * int(opts.get("epochs", 50))
-    start = time.perf_counter()
-    with tqdm(total=total, desc=f"training ANFIS ({args.finger})", unit="epoch", file=sys.stderr) as bar:
-
-        def callback(coordinate: int, epoch: int, train: float, check: float) -> None:
-            bar.set_postfix(network=coordinate + 1, rmse=f"{train:.2e}")
-            bar.update(1)
-
-        try:
-            solver = ANFISIK(finger, rng=seed, callback=callback, **opts)
-        except TypeError as exc:
-            raise SmarthandError(f"ik.anfis: {exc}") from None
-    elapsed = time.perf_counter() - start
-    tmp = out.with_name(f".{out.name}.partial")
-    report = solver.training
-    if not report.success:
-        raise SmarthandError(f"ANFIS training failed: {report.message}; nothing was written")
-    record = {
-        "training_seconds": elapsed,
-        "success": report.success,
-        "message": report.message,
-        "final_training_rmse_rad": list(report.final_rmse),
-        **provenance(scenario, args),
-    }
-    try:
-        solver.save(tmp)
-        with uninterrupted():
-            tmp.replace(out)
-            atomic_file(_sidecar(out), json_text(record))
-    finally:
-        tmp.unlink(missing_ok=True)
-    print(
-        f"trained {finger.n_independent} ANFIS networks for {args.finger!r} in {elapsed:.2f} s (seed {seed}): "
-        f"{report.message}; saved to {out}"
-    )
-    return 0
-
-
-def cmd_ik_benchmark(args: argparse.Namespace) -> int:
-    from smarthand.analysis.ik_benchmark import benchmark_ik
-
-    scenario = _scenario(args.config)
-    if args.n_targets < 1:
-        raise SmarthandError(f"--n-targets must be >= 1, got {args.n_targets}")
-    if args.out:
-        _refuse_existing(args, Path(args.out))
-    rows = []
-    for name, setup in scenario.fingers.items():
-        methods = [m for m in ("analytic", "newton", "ga", "anfis") if m != "analytic" or setup.finger.n_joints == 2]
-        factories = {m: (lambda m=m, name=name: scenario_ik_solver(scenario, name, m)) for m in methods}
-        # what the input transform buys: the same ANFIS fed raw (x, y), with a 5 x 5 grid of bells
-        factories["anfis, raw (x, y) inputs"] = lambda name=name: make_ik_solver(
-            "anfis", scenario.fingers[name].finger, inputs="cartesian", n_mfs=(5, 5), mf="gbell"
-        )
-        print(f"benchmarking {', '.join(methods)} on {args.n_targets} held-out targets of {name!r} ...", flush=True)
-        rows += benchmark_ik(
-            setup.finger,
-            factories,
-            n_targets=args.n_targets,
-            rng=args.seed,
-            n_targets_for={"ga": min(args.n_targets, args.ga_targets)},
-        )
-    head = (
-        "| finger | method | targets | position RMS [m] | position max [m] | joint RMS [rad] | joint max [rad] "
-        "| reached | time/target [s] | setup (training) [s] |"
-    )
-    lines = [head, "|" + "---|" * 10]
-    for r in rows:
-        lines.append(
-            f"| {r.finger} | {r.method} | {r.n_targets} | {r.position_rms_m:.3g} | {r.position_max_m:.3g} | "
-            f"{r.joint_rms_rad:.3g} | {r.joint_max_rad:.3g} | {100 * r.reached_fraction:.0f} % | "
-            f"{r.time_per_target_s:.3g} | {r.setup_time_s:.3g} |"
-        )
-    print("\n".join(lines))
-    if args.out:
-        atomic_file(
-            Path(args.out),
-            json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **provenance(scenario, args)}),
-            force=args.force,
-        )
-        print(f"wrote {args.out}")
-    return 0
-
-
-def _refuse_existing(args: argparse.Namespace, *paths: Path) -> None:
-    """Refuse, before any work, to replace existing outputs without ``--force``."""
-    if not args.force:
-        for path in paths:
-            if path.exists():
-                raise SmarthandError(f"output file {str(path)!r} already exists; pass --force to replace it")
-
-
-def _sidecar(out: Path) -> Path:
-    return out.with_name(out.name + ".json")
-
-
-def _write_with_sidecar(out: Path, text: str, summary: dict, scenario: Scenario, args: argparse.Namespace) -> None:
-    """Write `out` and, beside it, ``<out>.json`` recording what produced it."""
-    atomic_files({out: text, _sidecar(out): json_text({**summary, **provenance(scenario, args)})})
-
-
-def _check_finger(scenario: Scenario, finger: str) -> None:
-    if finger not in scenario.fingers:
-        raise SmarthandError(f"--finger must be one of {sorted(scenario.fingers)}, got {finger!r}")
-
-
-def cmd_config_show(args: argparse.Namespace) -> int:
-    sys.stdout.write(default_scenario_text())
-    return 0
+DEFAULT_CONTROLLERS = "pid,lqr,lqr_inf,pid_ga"
 
 
 def _add_engine_arguments(p: argparse.ArgumentParser) -> None:
@@ -405,7 +44,72 @@ def _add_engine_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
 
 
+def _add_study_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--config", help="scenario TOML file merged over the preset (see `smarthand config show`)")
+    p.add_argument(
+        "--preset",
+        choices=list(PRESETS),
+        default="paper",
+        help="scenario preset under --config: paper (ideal, default) or realistic (noise, 0.015 N m limit, 1 kHz)",
+    )
+    p.add_argument("--fingers", help="comma-separated fingers (default: all)")
+    p.add_argument("--out", required=True, help="output directory")
+    p.add_argument("--format", choices=list(TABLE_FORMATS), default="csv", help="results table format (default csv)")
+    p.add_argument("--scheduler", help="address of a Dask scheduler (default: this machine's cores)")
+    p.add_argument("--chunk-size", type=int, default=250, help="runs per parallel batch (default 250)")
+    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s] (default 0.001)")
+    p.add_argument("--force", action="store_true", help="replace the output directory if it exists")
+
+
+def _add_study_parsers(sub) -> None:
+    p = sub.add_parser("study", help="robustness studies: Monte Carlo over perturbed plants, sweeps over gains")
+    ssub = p.add_subparsers(dest="study_command", required=True, metavar="STUDY")
+
+    r = ssub.add_parser("robustness", help="Monte Carlo over plant perturbations, every controller and finger")
+    r.add_argument("--n", type=int, required=True, help="perturbed plants (runs per controller, finger, duration)")
+    r.add_argument(
+        "--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})"
+    )
+    r.add_argument(
+        "--duration",
+        type=float,
+        action="append",
+        help="motion duration [s], repeatable (default: the scenario's tf - t0); e.g. --duration 20 --duration 1",
+    )
+    for name in ("mass", "inertia", "length", "com"):
+        default = 0.2 if name in ("mass", "inertia") else 0.0
+        r.add_argument(
+            f"--{name}",
+            type=float,
+            default=default,
+            help=f"plant {name} factor uniform in [1 - A, 1 + A] per link (default {default:g})",
+        )
+    r.add_argument("--seed", type=int, default=0, help="seed of the plants and noise (default 0)")
+    _add_study_arguments(r)
+    r.set_defaults(func=cmd_study_robustness)
+
+    s = ssub.add_parser("sweep", help="a grid over two gains or weights of one controller, with a heat map")
+    s.add_argument(
+        "--controller",
+        required=True,
+        help="pid, pd (kp, ki, kd); pid_torque (kp_scale, ki_scale, kd_scale); lqr, lqr_inf (q_scale, r_scale)",
+    )
+    s.add_argument(
+        "--x", required=True, help="PARAM=LOW:HIGH:COUNT (log-spaced), PARAM=lin:LOW:HIGH:COUNT or PARAM=V1,V2"
+    )
+    s.add_argument("--y", required=True, help="the second parameter, as --x")
+    s.add_argument("--duration", type=float, help="motion duration [s] (default: the scenario's)")
+    _add_study_arguments(s)
+    s.set_defaults(func=cmd_study_sweep)
+
+
 def build_parser() -> argparse.ArgumentParser:
+    """The command line's parser: every command, its options, and the function that runs it (``func``).
+
+    Returns
+    -------
+    argparse.ArgumentParser
+    """
     parser = argparse.ArgumentParser(prog="smarthand", description=__doc__.splitlines()[0])
     parser.add_argument("--version", action="version", version=f"smarthand {smarthand.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -470,12 +174,24 @@ def build_parser() -> argparse.ArgumentParser:
     c = csub.add_parser("show", help="print the default scenario (the paper's Table 1) as TOML")
     c.set_defaults(func=cmd_config_show)
 
-    add_study_parsers(sub)
+    _add_study_parsers(sub)
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``smarthand`` console script; returns the exit code."""
+    """Entry point of the ``smarthand`` console script; returns the exit code.
+
+    Parameters
+    ----------
+    argv : list of str, optional
+        The arguments after the program's name; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0 on success; 2 for a user mistake (one ``smarthand: error:`` line per problem); 130 when
+        interrupted (no partial output kept); 1 for an operating-system error, or a run that stopped early.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

@@ -1,4 +1,9 @@
-"""Writing results safely: atomic files and directories, CSV, JSON and Markdown tables."""
+"""Writing results: atomic files and directories, refusing to replace outputs, CSV, Parquet, JSON and Markdown.
+
+Every file the command line writes goes through here: through a temporary
+name and a rename (so it appears whole or not at all), never over an existing
+output without ``--force``, with a record of what produced it (`provenance`).
+"""
 
 from __future__ import annotations
 
@@ -12,7 +17,7 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -21,7 +26,7 @@ import numpy as np
 
 import smarthand
 from smarthand._validation import SmarthandError
-from smarthand.simulation.closed_loop import SimulationResult
+from smarthand.simulation.result import SimulationResult
 
 __all__ = [
     "atomic_directory",
@@ -31,8 +36,15 @@ __all__ = [
     "json_text",
     "OutputExistsError",
     "provenance",
+    "refuse_existing",
     "scenario_record",
+    "sidecar",
+    "table_csv",
+    "table_markdown",
+    "TABLE_FORMATS",
     "uninterrupted",
+    "write_table",
+    "write_with_sidecar",
 ]
 
 
@@ -40,10 +52,27 @@ class OutputExistsError(SmarthandError):
     """The output path exists and ``--force`` was not given."""
 
 
-def _check_target(path: Path, force: bool) -> None:
-    if path.exists() and not force:
-        kind = "directory" if path.is_dir() else "file"
-        raise OutputExistsError(f"output {kind} {str(path)!r} already exists; pass --force to replace it")
+def refuse_existing(paths: Sequence[Path], *, force: bool) -> None:
+    """Refuse, before any work, to replace an existing output unless `force`.
+
+    Parameters
+    ----------
+    paths : sequence of Path
+        The outputs (files or directories).
+    force : bool
+        ``--force``: replacing is allowed.
+
+    Raises
+    ------
+    OutputExistsError
+        Naming the first of `paths` that exists.
+    """
+    if force:
+        return
+    for path in map(Path, paths):
+        if path.exists():
+            kind = "directory" if path.is_dir() else "file"
+            raise OutputExistsError(f"output {kind} {str(path)!r} already exists; pass --force to replace it")
 
 
 def _umask() -> int:
@@ -84,9 +113,16 @@ def atomic_directory(path: Path, *, force: bool = False) -> Iterator[Path]:
 
     On any exception (including Ctrl-C) the temporary directory is removed and
     `path` is left as it was. The swap itself cannot be interrupted halfway.
+
+    Parameters
+    ----------
+    path : Path
+        The output directory.
+    force : bool
+        Replace `path` if it exists (else `OutputExistsError`, before anything is written).
     """
     path = Path(path)
-    _check_target(path, force)
+    refuse_existing([path], force=force)
     path.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=path.parent))
     try:
@@ -110,10 +146,16 @@ def atomic_files(texts: dict[Path, str], *, force: bool = True) -> None:
 
     Either every file appears, or (on any error or Ctrl-C) none does and the
     previous files are untouched.
+
+    Parameters
+    ----------
+    texts : dict of Path to str
+        Each file's text (UTF-8, written as is).
+    force : bool
+        Replace existing files (else `OutputExistsError`, before anything is written).
     """
     paths = [Path(p) for p in texts]
-    for path in paths:
-        _check_target(path, force)
+    refuse_existing(paths, force=force)
     tmps: list[str] = []
     try:
         for path, text in zip(paths, texts.values()):
@@ -134,7 +176,15 @@ def atomic_files(texts: dict[Path, str], *, force: bool = True) -> None:
 
 
 def atomic_file(path: Path, text: str, *, force: bool = True) -> None:
-    """Write `text` to `path` through a temporary file and a rename."""
+    """Write `text` to `path` through a temporary file and a rename.
+
+    Parameters
+    ----------
+    path : Path
+    text : str
+    force : bool
+        Replace `path` if it exists (else `OutputExistsError`).
+    """
     atomic_files({Path(path): text}, force=force)
 
 
@@ -142,6 +192,10 @@ def csv_text(result: SimulationResult) -> str:
     """A run as CSV: ``t, q_des_1..n, q_1..n, dq_1..n, e_1..n, tau_1..n`` (s, rad, rad/s, rad, N m).
 
     Numbers are written with 17 significant digits, so they read back bit for bit.
+
+    Parameters
+    ----------
+    result : SimulationResult
     """
     n = result.q.shape[1]
     cols = ["t"] + [f"{name}_{j + 1}" for name in ("q_des", "q", "dq", "e", "tau") for j in range(n)]
@@ -152,7 +206,15 @@ def csv_text(result: SimulationResult) -> str:
 
 
 def provenance(scenario, args: argparse.Namespace) -> dict:
-    """What produced an output: the command's arguments, seeds, versions and the full scenario."""
+    """What produced an output: the command's arguments, seeds, versions and the full scenario.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        The scenario the command ran.
+    args : argparse.Namespace
+        The parsed command line.
+    """
     deps = {}
     for dist in ("numpy", "scipy", "sympy", "matplotlib", "tqdm", "numba", "distributed", "pyarrow"):
         try:
@@ -172,7 +234,13 @@ def provenance(scenario, args: argparse.Namespace) -> dict:
 
 
 def scenario_record(raw: Any) -> Any:
-    """A scenario mapping for a JSON record: non-finite numbers (an unlimited torque) as the strings TOML writes."""
+    """A scenario mapping for a JSON record: non-finite numbers (an unlimited torque) as the strings TOML writes.
+
+    Parameters
+    ----------
+    raw : object
+        ``Scenario.raw`` (or any part of it).
+    """
     if isinstance(raw, dict):
         return {k: scenario_record(v) for k, v in raw.items()}
     if isinstance(raw, list):
@@ -200,5 +268,110 @@ def _jsonable(value: Any) -> Any:
 
 
 def json_text(obj: Any) -> str:
-    """Strict JSON (non-finite numbers become null), indented."""
+    """Strict JSON (non-finite numbers become null), indented.
+
+    Parameters
+    ----------
+    obj : object
+        Dicts, lists, tuples, NumPy arrays and scalars, numbers, strings, booleans and None.
+    """
     return json.dumps(_jsonable(obj), indent=2, allow_nan=False) + "\n"
+
+
+def sidecar(out: Path) -> Path:
+    """The record beside an output file: ``<out>.json``.
+
+    Parameters
+    ----------
+    out : Path
+    """
+    return out.with_name(out.name + ".json")
+
+
+def write_with_sidecar(out: Path, text: str, summary: dict, scenario, args: argparse.Namespace) -> None:
+    """Write `out` and, beside it, ``<out>.json`` recording what produced it; both or neither.
+
+    Parameters
+    ----------
+    out : Path
+    text : str
+        The file's text.
+    summary : dict
+        The record's own entries, before the `provenance`.
+    scenario : Scenario
+    args : argparse.Namespace
+        The parsed command line.
+    """
+    atomic_files({out: text, sidecar(out): json_text({**summary, **provenance(scenario, args)})})
+
+
+def table_csv(table) -> str:
+    """A `Table` as CSV; numbers with 17 significant digits (they read back bit for bit), NaN and inf as written.
+
+    Parameters
+    ----------
+    table : smarthand.analysis.tables.Table
+    """
+    names = list(table.columns)
+    cols = [table[k] for k in names]
+    lines = [",".join(names)]
+    for row in zip(*cols):
+        cells = []
+        for v in row:
+            if isinstance(v, (bool, np.bool_)):
+                cells.append("true" if v else "false")
+            elif isinstance(v, (float, np.floating)):
+                cells.append(f"{float(v):.17g}")
+            elif isinstance(v, str) and ("," in v or '"' in v):
+                cells.append('"' + v.replace('"', '""') + '"')
+            else:
+                cells.append(str(v))
+        lines.append(",".join(cells))
+    return "\n".join(lines) + "\n"
+
+
+def table_markdown(table, *, digits: int = 4) -> str:
+    """A `Table` as a Markdown table (numbers to `digits` significant digits, NaN as ``n/a``).
+
+    Parameters
+    ----------
+    table : smarthand.analysis.tables.Table
+    digits : int
+    """
+    names = list(table.columns)
+
+    def cell(v) -> str:
+        if isinstance(v, (float, np.floating)):
+            return "n/a" if math.isnan(v) else f"{float(v):.{digits}g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in zip(*(table[k] for k in names))]
+    return "\n".join(lines) + "\n"
+
+
+#: Formats of `write_table`.
+TABLE_FORMATS = ("csv", "parquet")
+
+
+def write_table(table, path: Path, fmt: str) -> Path:
+    """Write a `Table` as CSV (`table_csv`) or Parquet (needs pyarrow); returns the path written.
+
+    Parameters
+    ----------
+    table : smarthand.analysis.tables.Table
+    path : Path
+        The file, its suffix replaced by the format's (``.csv``, ``.parquet``).
+    fmt : {"csv", "parquet"}
+    """
+    if fmt == "csv":
+        path = path.with_suffix(".csv")
+        atomic_file(path, table_csv(table))
+        return path
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    path = path.with_suffix(".parquet")
+    cols = {k: (v.astype(str) if v.dtype == object else v) for k, v in table.columns.items()}
+    pq.write_table(pa.table(cols), path)
+    return path

@@ -1,71 +1,34 @@
-"""``smarthand study robustness`` and ``smarthand study sweep``: tables, summaries and figures of robustness studies."""
+"""``smarthand study robustness`` and ``smarthand study sweep``: robustness studies, written as tables and figures.
+
+The studies are computed by `smarthand.analysis.robustness` and
+`smarthand.analysis.sweep` (with their summaries and worst runs); here they are
+checked from the command line's options, run with a progress bar, and written.
+"""
 
 from __future__ import annotations
 
 import argparse
 import math
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from smarthand._validation import SmarthandError
-from smarthand.cli.output import atomic_directory, atomic_file, json_text, provenance
-from smarthand.models.scenario import PRESETS, Scenario
+from smarthand.cli.arguments import scenario_from_args
+from smarthand.cli.output import (
+    atomic_directory,
+    atomic_file,
+    json_text,
+    provenance,
+    refuse_existing,
+    table_csv,
+    table_markdown,
+    write_table,
+)
+from smarthand.models.scenario import Scenario
 
-__all__ = ["add_study_parsers", "table_csv", "table_markdown"]
-
-FORMATS = ("csv", "parquet")
-DEFAULT_CONTROLLERS = "pid,lqr,lqr_inf,pid_ga"
-
-
-def table_csv(table) -> str:
-    """A `Table` as CSV; numbers with 17 significant digits (they read back bit for bit), NaN and inf as written."""
-    names = list(table.columns)
-    cols = [table[k] for k in names]
-    lines = [",".join(names)]
-    for row in zip(*cols):
-        cells = []
-        for v in row:
-            if isinstance(v, (bool, np.bool_)):
-                cells.append("true" if v else "false")
-            elif isinstance(v, (float, np.floating)):
-                cells.append(f"{float(v):.17g}")
-            elif isinstance(v, str) and ("," in v or '"' in v):
-                cells.append('"' + v.replace('"', '""') + '"')
-            else:
-                cells.append(str(v))
-        lines.append(",".join(cells))
-    return "\n".join(lines) + "\n"
-
-
-def table_markdown(table, *, digits: int = 4) -> str:
-    """A `Table` as a Markdown table (numbers to `digits` significant digits)."""
-    names = list(table.columns)
-
-    def cell(v) -> str:
-        if isinstance(v, (float, np.floating)):
-            return "n/a" if math.isnan(v) else f"{float(v):.{digits}g}"
-        return str(v)
-
-    lines = ["| " + " | ".join(names) + " |", "|" + "---|" * len(names)]
-    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in zip(*(table[k] for k in names))]
-    return "\n".join(lines) + "\n"
-
-
-def _write_table(table, path: Path, fmt: str) -> Path:
-    if fmt == "csv":
-        path = path.with_suffix(".csv")
-        atomic_file(path, table_csv(table))
-        return path
-    import pyarrow as pa
-    import pyarrow.parquet as pq
-
-    path = path.with_suffix(".parquet")
-    cols = {k: (v.astype(str) if v.dtype == object else v) for k, v in table.columns.items()}
-    pq.write_table(pa.table(cols), path)
-    return path
+__all__ = ["cmd_study_robustness", "cmd_study_sweep"]
 
 
 def _csv_list(text: str, name: str) -> list[str]:
@@ -90,10 +53,7 @@ def _check_common(args: argparse.Namespace) -> None:
         raise SmarthandError(f"--chunk-size must be an integer >= 1, got {args.chunk_size}")
     if not (math.isfinite(args.dt) and args.dt > 0):
         raise SmarthandError(f"--dt must be a positive number of seconds, got {args.dt}")
-    out = Path(args.out)
-    if out.exists() and not args.force:
-        kind = "directory" if out.is_dir() else "file"
-        raise SmarthandError(f"output {kind} {str(out)!r} already exists; pass --force to replace it")
+    refuse_existing([Path(args.out)], force=args.force)
 
 
 def _fingers(args: argparse.Namespace, scenario: Scenario) -> list[str]:
@@ -116,15 +76,22 @@ def _progress_bar(total: int, desc: str):
     return tqdm(total=total, desc=desc, unit="run", file=sys.stderr, smoothing=0.1)
 
 
-def _scenario(args: argparse.Namespace) -> Scenario:
-    from smarthand.simulation.closed_loop import validated_scenario
-
-    return validated_scenario(args.config, preset=args.preset)
-
-
 def cmd_study_robustness(args: argparse.Namespace) -> int:
-    from smarthand.analysis.robustness import Perturbation, robustness_study, summarize
-    from smarthand.simulation.compiled import COMPILED_CONTROLLERS, simulate_compiled
+    """Run a Monte Carlo study (`robustness_study`) and write its table, summary, record and figures.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``study robustness`` command line.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+    """
+    from smarthand.analysis.robustness import Perturbation, robustness_study, time_scaled, worst_runs
+    from smarthand.analysis.tables import summarize
+    from smarthand.control import compiled_controllers
 
     _check_common(args)
     if not (isinstance(args.n, int) and args.n >= 1):
@@ -135,10 +102,10 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
             raise SmarthandError(f"--{name} must be a relative half-width in [0, 1), got {v}")
     perturbation = Perturbation(mass=args.mass, inertia=args.inertia, length=args.length, com=args.com)
     controllers = _csv_list(args.controllers, "--controllers")
-    bad = [c for c in controllers if c not in COMPILED_CONTROLLERS]
+    bad = [c for c in controllers if c not in compiled_controllers()]
     if bad:
-        raise SmarthandError(f"--controllers must name controllers of {sorted(COMPILED_CONTROLLERS)}, got {bad[0]!r}")
-    scenario = _scenario(args)
+        raise SmarthandError(f"--controllers must name controllers of {compiled_controllers()}, got {bad[0]!r}")
+    scenario = scenario_from_args(args)
     fingers = _fingers(args, scenario)
     for d in args.duration or []:
         _check_duration(d)
@@ -156,7 +123,6 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
     )
     with atomic_directory(out, force=args.force) as tmp:
         if "pid_ga" in controllers:  # tuned first (memoised), so that the bar's ETA counts runs only
-            from smarthand.analysis.robustness import time_scaled
             from smarthand.analysis.tuning import tune_pid
 
             for d in durations:
@@ -179,25 +145,15 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
             )
         from smarthand.plotting.robustness import plot_boxes, plot_worst_runs
 
-        table_path = _write_table(res.table, tmp / "results", args.format)
+        table_path = write_table(res.table, tmp / "results", args.format)
         summary = summarize(res.table)
         atomic_file(tmp / "summary.csv", table_csv(summary))
         atomic_file(tmp / "summary.md", table_markdown(summary))
         figures = []
-        rms = res.table["rms_error_rad"]
-        for d, sc in res.scenarios.items():
+        for d in res.scenarios:
             tag = f"{d:g}s"
             plot_boxes(res.table, duration=d).savefig(tmp / f"box_{tag}.png", dpi=110)
-            worst = {}
-            for ctrl in controllers:
-                mask = (res.table["duration_s"] == d) & (res.table["controller"] == ctrl) & res.table["success"]
-                if not mask.any():
-                    continue
-                i = int(np.flatnonzero(mask)[np.nanargmax(rms[mask])])
-                finger, run = res.table["finger"][i], int(res.table["run"][i])
-                cond = replace(sc.conditions, sensor=replace(sc.conditions.sensor, seed=int(res.seeds[run])))
-                traj = simulate_compiled(sc, finger, ctrl, dt=args.dt, plant=res.plants[finger][run], conditions=cond)
-                worst[f"{ctrl}, {finger}, run {run}"] = traj
+            worst = {f"{w.controller}, {w.finger}, run {w.run}": w.result for w in worst_runs(res, d)}
             if worst:
                 title = f"Worst run (largest RMS error) of each controller, motion of {d:g} s"
                 plot_worst_runs(worst, title=title).savefig(tmp / f"worst_{tag}.png", dpi=110)
@@ -218,7 +174,22 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
 
 
 def _parse_axis(text: str, name: str) -> tuple[str, np.ndarray]:
-    """``kp=1:1000:7`` (7 values log-spaced from 1 to 1000), ``kp=lin:1:10:5`` (linear), or ``kp=1,2,5``."""
+    """A sweep axis: ``kp=1:1000:7`` (7 values log-spaced from 1 to 1000), ``kp=lin:1:10:5`` (linear), or ``kp=1,2,5``.
+
+    Parameters
+    ----------
+    text : str
+        The option's value.
+    name : str
+        The option (``--x``, ``--y``), for the messages.
+
+    Returns
+    -------
+    param : str
+        The parameter's name.
+    values : ndarray
+        Its values, each > 0.
+    """
     param, sep, spec = text.partition("=")
     if not sep or not param:
         raise SmarthandError(f"{name} must be PARAM=LOW:HIGH:COUNT or PARAM=V1,V2,..., got {text!r}")
@@ -243,7 +214,20 @@ def _parse_axis(text: str, name: str) -> tuple[str, np.ndarray]:
 
 
 def cmd_study_sweep(args: argparse.Namespace) -> int:
-    from smarthand.analysis.robustness import SWEEP_PARAMETERS, gain_sweep, time_scaled
+    """Run a gain sweep (`gain_sweep`) and write its table, best points (`best_points`), record and heat maps.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``study sweep`` command line.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+    """
+    from smarthand.analysis.robustness import time_scaled
+    from smarthand.analysis.sweep import SWEEP_PARAMETERS, best_points, gain_sweep
 
     _check_common(args)
     if args.controller not in SWEEP_PARAMETERS:
@@ -256,7 +240,7 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
             raise SmarthandError(f"{flag} parameter of {args.controller} must be one of {list(allowed)}, got {param!r}")
     if x[0] == y[0]:
         raise SmarthandError(f"--x and --y must sweep two different parameters, got {x[0]!r} twice")
-    scenario = _scenario(args)
+    scenario = scenario_from_args(args)
     if args.duration is not None:
         scenario = time_scaled(scenario, _check_duration(args.duration))
     fingers = _fingers(args, scenario)
@@ -276,25 +260,12 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
                 chunk_size=args.chunk_size,
                 progress=bar.update,
             )
-        from smarthand.analysis.robustness import Table
         from smarthand.plotting.robustness import plot_heatmap
 
-        table_path = _write_table(res.table, tmp / "results", args.format)
-        best = {"finger": [], x[0]: [], y[0]: [], "ise_rad2_s": [], "failed_points": []}
+        table_path = write_table(res.table, tmp / "results", args.format)
         for finger in fingers:
-            c = res.cost[finger]
             plot_heatmap(res, finger).savefig(tmp / f"heatmap_{finger}.png", dpi=110)
-            best["finger"].append(finger)
-            best["failed_points"].append(int(np.isnan(c).sum()))
-            if np.isfinite(c).any():
-                iy, ix = np.unravel_index(np.nanargmin(c), c.shape)
-                best[x[0]].append(float(x[1][ix]))
-                best[y[0]].append(float(y[1][iy]))
-                best["ise_rad2_s"].append(float(c[iy, ix]))
-            else:
-                for k in (x[0], y[0], "ise_rad2_s"):
-                    best[k].append(math.nan)
-        summary = Table({k: np.array(v, dtype=object if k == "finger" else None) for k, v in best.items()})
+        summary = best_points(res)
         atomic_file(tmp / "summary.csv", table_csv(summary))
         atomic_file(tmp / "summary.md", table_markdown(summary))
         record = {"elapsed_s": res.elapsed_s, "cost_grids": res.cost, **provenance(scenario, args)}
@@ -303,63 +274,3 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
     heatmaps = ", ".join(f"heatmap_{f}.png" for f in fingers)
     print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, {heatmaps}")
     return 0
-
-
-def _common_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="scenario TOML file merged over the preset (see `smarthand config show`)")
-    p.add_argument(
-        "--preset",
-        choices=list(PRESETS),
-        default="paper",
-        help="scenario preset under --config: paper (ideal, default) or realistic (noise, 0.015 N m limit, 1 kHz)",
-    )
-    p.add_argument("--fingers", help="comma-separated fingers (default: all)")
-    p.add_argument("--out", required=True, help="output directory")
-    p.add_argument("--format", choices=list(FORMATS), default="csv", help="results table format (default csv)")
-    p.add_argument("--scheduler", help="address of a Dask scheduler (default: this machine's cores)")
-    p.add_argument("--chunk-size", type=int, default=250, help="runs per parallel batch (default 250)")
-    p.add_argument("--dt", type=float, default=1e-3, help="RK4 step [s] (default 0.001)")
-    p.add_argument("--force", action="store_true", help="replace the output directory if it exists")
-
-
-def add_study_parsers(sub) -> None:
-    """Add ``study robustness`` and ``study sweep`` to the CLI's subparsers."""
-    p = sub.add_parser("study", help="robustness studies: Monte Carlo over perturbed plants, sweeps over gains")
-    ssub = p.add_subparsers(dest="study_command", required=True, metavar="STUDY")
-
-    r = ssub.add_parser("robustness", help="Monte Carlo over plant perturbations, every controller and finger")
-    r.add_argument("--n", type=int, required=True, help="perturbed plants (runs per controller, finger, duration)")
-    r.add_argument(
-        "--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})"
-    )
-    r.add_argument(
-        "--duration",
-        type=float,
-        action="append",
-        help="motion duration [s], repeatable (default: the scenario's tf - t0); e.g. --duration 20 --duration 1",
-    )
-    for name in ("mass", "inertia", "length", "com"):
-        default = 0.2 if name in ("mass", "inertia") else 0.0
-        r.add_argument(
-            f"--{name}",
-            type=float,
-            default=default,
-            help=f"plant {name} factor uniform in [1 - A, 1 + A] per link (default {default:g})",
-        )
-    r.add_argument("--seed", type=int, default=0, help="seed of the plants and noise (default 0)")
-    _common_arguments(r)
-    r.set_defaults(func=cmd_study_robustness)
-
-    s = ssub.add_parser("sweep", help="a grid over two gains or weights of one controller, with a heat map")
-    s.add_argument(
-        "--controller",
-        required=True,
-        help="pid, pd (kp, ki, kd); pid_torque (kp_scale, ki_scale, kd_scale); lqr, lqr_inf (q_scale, r_scale)",
-    )
-    s.add_argument(
-        "--x", required=True, help="PARAM=LOW:HIGH:COUNT (log-spaced), PARAM=lin:LOW:HIGH:COUNT or PARAM=V1,V2"
-    )
-    s.add_argument("--y", required=True, help="the second parameter, as --x")
-    s.add_argument("--duration", type=float, help="motion duration [s] (default: the scenario's)")
-    _common_arguments(s)
-    s.set_defaults(func=cmd_study_sweep)

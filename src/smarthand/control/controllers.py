@@ -1,10 +1,7 @@
-r"""Controllers behind one protocol, and their registry.
+r"""The registry of controllers: each entry carries its Python law and the form the compiled engine runs.
 
-A controller maps the time, the measured state, the reference and its own
-internal state ``z`` (e.g. the integral of the error) to joint torques, and
-gives the rate of ``z``. The two controllers of the paper are feedback
-linearized (`FeedbackLinearized`): they pick the outer-loop input
-``u = de''`` and the torque follows from eq. 32,
+The two controllers of the paper are feedback linearized: they pick the
+outer-loop input ``u = de''`` and the torque follows from eq. 32,
 
 * ``pid``: :math:`u = -(K_P e + K_I \int e\,dt + K_D \dot e)`, i.e.
   :math:`\tau = M(q)(\ddot q_d + K_P e + K_I\int e + K_D\dot e) + N(q,\dot q)`;
@@ -12,291 +9,226 @@ linearized (`FeedbackLinearized`): they pick the outer-loop input
   from the differential Riccati equation (eqs. 36-40).
 
 Beyond the paper: ``lqr_inf`` (the algebraic Riccati gain), ``pd`` (computed-torque
-PD), ``pid_ga`` (the paper's PID with gains tuned by a genetic algorithm,
-`smarthand.analysis.tuning`), all feedback linearized, and ``pid_torque``, a
-PID on the torque itself with no model (`DirectTorque`).
+PD), ``pid_ga`` (the paper's PID with gains tuned by a genetic algorithm: the
+scenario must carry them, see `smarthand.analysis.tuning.tune_scenario`), all
+feedback linearized, and ``pid_torque``, a PID on the torque itself with no model.
+
+A new controller is one call: ``register_controller(name, build=..., lower=...)``,
+where ``build(scenario, finger_name)`` returns the Python law (a `Controller`)
+that the SciPy route integrates, and ``lower(scenario, finger_name, times)``
+returns its `CompiledOuterLoop` at the given stage times for the compiled
+engine (None if it has no compiled form).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import Protocol
+from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import solve_continuous_are
 
+from smarthand._registry import Registry
 from smarthand._validation import SmarthandError
-from smarthand.control.linearization import computed_torque, error_dynamics
-from smarthand.control.riccati import RiccatiSolution, solve_differential_riccati
-from smarthand.models.finger import Finger
-from smarthand.models.scenario import PIDGains, Scenario
+from smarthand.control.gains import lqr_infinite_gain, lqr_riccati, pd_gain, tuned_pid_gains
+from smarthand.control.laws import (
+    CompiledOuterLoop,
+    Controller,
+    DirectTorque,
+    FeedbackLinearized,
+    GainOuterLoop,
+    LQROuterLoop,
+    PIDOuterLoop,
+)
+from smarthand.models.scenario import Scenario
 
 __all__ = [
-    "Controller",
-    "OuterLoop",
-    "FeedbackLinearized",
-    "DirectTorque",
-    "GainOuterLoop",
-    "PIDOuterLoop",
-    "LQROuterLoop",
     "CONTROLLERS",
-    "register_controller",
-    "lqr_infinite_gain",
-    "lqr_riccati",
-    "pd_gain",
-    "pid_ga_gains",
+    "ControllerSpec",
+    "compiled_controllers",
+    "compiled_outer_loop",
     "make_controller",
+    "register_controller",
 ]
 
-Reference = tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]
+Build = Callable[[Scenario, str], Controller]
+Lower = Callable[[Scenario, str, NDArray[np.float64]], CompiledOuterLoop]
 
 
-class Controller(Protocol):
-    """What the simulator needs from a controller."""
+@dataclass(frozen=True)
+class ControllerSpec:
+    """One registered controller.
+
+    Attributes
+    ----------
+    name : str
+    build : callable
+        ``build(scenario, finger_name) -> Controller``: the law the SciPy route integrates.
+    lower : callable or None
+        ``lower(scenario, finger_name, times) -> CompiledOuterLoop``: the same law as the compiled engine runs
+        it, with any gain schedule sampled at `times` [s] (ascending stage times); None: no compiled form.
+    """
 
     name: str
-    n_internal: int
-
-    def torque(
-        self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference, z: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Joint torques [N m], shape (n,)."""
-        ...
-
-    def internal_rate(
-        self, t: float, q: NDArray[np.float64], dq: NDArray[np.float64], ref: Reference, z: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Rate of the internal state, shape (n_internal,)."""
-        ...
+    build: Build
+    lower: Lower | None
 
 
-class OuterLoop(Protocol):
-    """An outer-loop law on the linearized error dynamics :math:`\\ddot e = u`."""
-
-    n_internal: int
-
-    def input(
-        self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Commanded error acceleration ``u`` [rad/s^2], shape (n,)."""
-        ...
-
-    def internal_rate(
-        self, t: float, e: NDArray[np.float64], de: NDArray[np.float64], z: NDArray[np.float64]
-    ) -> NDArray[np.float64]:
-        """Rate of the internal state."""
-        ...
+#: The registered controllers by name.
+CONTROLLERS: Registry[ControllerSpec] = Registry("controller")
 
 
-@dataclass(frozen=True)
-class PIDOuterLoop:
-    """:math:`u = -(K_P e + K_I z + K_D \\dot e)` with :math:`\\dot z = e` (diagonal: scalars or per joint)."""
+def register_controller(name: str, *, build: Build, lower: Lower | None) -> ControllerSpec:
+    """Register a controller under `name` (replacing any of that name) and return its entry.
 
-    kp: float | NDArray[np.float64]
-    ki: float | NDArray[np.float64]
-    kd: float | NDArray[np.float64]
-    n: int
-    n_internal: int = field(init=False)
+    Parameters
+    ----------
+    name : str
+        What users select it by (``--controller``, ``controllers.compare``).
+    build : callable
+        ``build(scenario, finger_name) -> Controller``.
+    lower : callable or None
+        ``lower(scenario, finger_name, times) -> CompiledOuterLoop``, or None if the compiled engine cannot run it.
 
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "n_internal", self.n)
+    Examples
+    --------
+    A PD with twice the scenario's gains, on both routes:
 
-    def input(self, t, e, de, z):
-        return -(self.kp * e + self.ki * z + self.kd * de)
-
-    def internal_rate(self, t, e, de, z):
-        return e
-
-
-@dataclass(frozen=True)
-class LQROuterLoop:
-    """:math:`u^* = -K(t)\\,[e, \\dot e]` from a `RiccatiSolution` (eq. 36)."""
-
-    riccati: RiccatiSolution
-    n_internal: int = 0
-
-    def input(self, t, e, de, z):
-        return -self.riccati.K_at(t) @ np.concatenate([e, de])
-
-    def internal_rate(self, t, e, de, z):
-        return np.zeros(0)
+    >>> from smarthand.control import CompiledOuterLoop, FeedbackLinearized, GainOuterLoop, pd_gain
+    >>> spec = register_controller(
+    ...     "pd2",
+    ...     build=lambda sc, f: FeedbackLinearized("pd2", sc.fingers[f].finger, GainOuterLoop(2 * pd_gain(sc, f)),
+    ...                                            sc.gravity),
+    ...     lower=lambda sc, f, times: CompiledOuterLoop.gain(2 * pd_gain(sc, f)),
+    ... )
+    >>> del CONTROLLERS["pd2"]
+    """
+    spec = ControllerSpec(name=name, build=build, lower=lower)
+    CONTROLLERS.register(name)(spec)
+    return spec
 
 
-@dataclass(frozen=True)
-class GainOuterLoop:
-    r"""A constant gain, :math:`u = -K\,[e, \dot e]` (PD, infinite-time LQR)."""
-
-    K: NDArray[np.float64]
-    n_internal: int = 0
-
-    def input(self, t, e, de, z):
-        return -self.K @ np.concatenate([e, de])
-
-    def internal_rate(self, t, e, de, z):
-        return np.zeros(0)
+def compiled_controllers() -> list[str]:
+    """Names of the registered controllers that the compiled engine can run, sorted."""
+    return sorted(name for name, spec in CONTROLLERS.items() if spec.lower is not None)
 
 
-@dataclass(frozen=True)
-class FeedbackLinearized:
-    """Computed torque around an outer loop: :math:`\\tau = M(q)(\\ddot q_d - u) + N(q, \\dot q)` (eq. 32)."""
-
-    name: str
-    finger: Finger
-    outer: OuterLoop
-    g: float
-
-    @property
-    def n_internal(self) -> int:
-        return self.outer.n_internal
-
-    def torque(self, t, q, dq, ref, z):
-        q_d, dq_d, ddq_d = ref
-        u = self.outer.input(t, q_d - q, dq_d - dq, z)
-        return computed_torque(self.finger, q, dq, ddq_d, u, g=self.g)
-
-    def internal_rate(self, t, q, dq, ref, z):
-        q_d, dq_d, _ = ref
-        return self.outer.internal_rate(t, q_d - q, dq_d - dq, z)
-
-
-@dataclass(frozen=True)
-class DirectTorque:
-    r"""A model-free controller: the outer loop's output is the torque itself, :math:`\tau = -u` [N m]."""
-
-    name: str
-    outer: OuterLoop
-
-    @property
-    def n_internal(self) -> int:
-        return self.outer.n_internal
-
-    def torque(self, t, q, dq, ref, z):
-        q_d, dq_d, _ = ref
-        return -self.outer.input(t, q_d - q, dq_d - dq, z)
-
-    def internal_rate(self, t, q, dq, ref, z):
-        q_d, dq_d, _ = ref
-        return self.outer.internal_rate(t, q_d - q, dq_d - dq, z)
-
-
-ControllerFactory = Callable[[Scenario, str], Controller]
-CONTROLLERS: dict[str, ControllerFactory] = {}
-
-
-def register_controller(name: str) -> Callable[[ControllerFactory], ControllerFactory]:
-    """Decorator adding a factory ``factory(scenario, finger_name) -> Controller`` to `CONTROLLERS`."""
-
-    def deco(factory: ControllerFactory) -> ControllerFactory:
-        CONTROLLERS[name] = factory
-        return factory
-
-    return deco
+def _check_finger(scenario: Scenario, finger_name: str) -> None:
+    if finger_name not in scenario.fingers:
+        raise SmarthandError(f"`finger` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
 
 
 def make_controller(name: str, scenario: Scenario, finger_name: str) -> Controller:
-    """Build the registered controller `name` for one finger of `scenario`."""
-    if name not in CONTROLLERS:
-        raise SmarthandError(f"`controller` must be one of {sorted(CONTROLLERS)}, got {name!r}")
-    if finger_name not in scenario.fingers:
-        raise SmarthandError(f"`finger` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
-    return CONTROLLERS[name](scenario, finger_name)
+    """Build the registered controller `name` for one finger of `scenario` (the Python law).
 
-
-@register_controller("pid")
-def _pid(scenario: Scenario, finger_name: str) -> Controller:
-    finger = scenario.fingers[finger_name].finger
-    g = scenario.pid
-    return FeedbackLinearized("pid", finger, PIDOuterLoop(g.kp, g.ki, g.kd, finger.n_joints), scenario.gravity)
-
-
-_RICCATI_MEMO: dict[tuple, RiccatiSolution] = {}
-
-
-def lqr_riccati(scenario: Scenario, finger_name: str) -> RiccatiSolution:
-    """The Riccati solution of one finger's LQR over the scenario's horizon (memoised on weights and horizon)."""
-    finger = scenario.fingers[finger_name].finger
-    w = scenario.lqr[finger_name]
-    key = (finger.n_joints, w.Q.tobytes(), w.R.tobytes(), w.F.tobytes(), scenario.t0, scenario.tf)
-    if key not in _RICCATI_MEMO:
-        A, B = error_dynamics(finger.n_joints)
-        if len(_RICCATI_MEMO) >= 64:
-            _RICCATI_MEMO.pop(next(iter(_RICCATI_MEMO)))
-        _RICCATI_MEMO[key] = solve_differential_riccati(A, B, w.Q, w.R, w.F, scenario.t0, scenario.tf)
-    return _RICCATI_MEMO[key]
-
-
-@register_controller("lqr")
-def _lqr(scenario: Scenario, finger_name: str) -> Controller:
-    finger = scenario.fingers[finger_name].finger
-    ric = lqr_riccati(scenario, finger_name)
-    if not ric.success:
-        raise SmarthandError(f"the Riccati equation of finger {finger_name!r} could not be integrated: {ric.message}")
-    return FeedbackLinearized("lqr", finger, LQROuterLoop(ric), scenario.gravity)
-
-
-def lqr_infinite_gain(scenario: Scenario, finger_name: str) -> NDArray[np.float64]:
-    """The infinite-time LQR gain :math:`K = R^{-1}B^TP` with :math:`P` from the algebraic Riccati equation.
-
-    Uses the finger's ``Q`` and ``R`` (``F`` plays no part over an infinite horizon).
-
-    Raises
-    ------
-    SmarthandError
-        If the algebraic Riccati equation has no stabilizing solution.
+    Parameters
+    ----------
+    name : str
+        A key of `CONTROLLERS`.
+    scenario : Scenario
+    finger_name : str
+        A key of ``scenario.fingers``.
     """
-    finger = scenario.fingers[finger_name].finger
-    w = scenario.lqr[finger_name]
-    A, B = error_dynamics(finger.n_joints)
-    try:
-        P = solve_continuous_are(A, B, w.Q, w.R)
-    except (np.linalg.LinAlgError, ValueError) as exc:
+    spec = CONTROLLERS.lookup(name)
+    _check_finger(scenario, finger_name)
+    return spec.build(scenario, finger_name)
+
+
+def compiled_outer_loop(
+    name: str, scenario: Scenario, finger_name: str, times: NDArray[np.float64]
+) -> CompiledOuterLoop:
+    """The registered controller `name` as the compiled engine runs it, with gains at the stage `times`.
+
+    Parameters
+    ----------
+    name : str
+        A key of `CONTROLLERS` with a compiled form.
+    scenario : Scenario
+    finger_name : str
+        A key of ``scenario.fingers``.
+    times : ndarray, shape (S,)
+        Ascending stage times [s] at which a gain schedule is sampled.
+    """
+    spec = CONTROLLERS.lookup(name)
+    if spec.lower is None:
         raise SmarthandError(
-            f"the algebraic Riccati equation of finger {finger_name!r} has no solution: {exc}"
-        ) from None
-    return np.linalg.solve(w.R, B.T @ P)
+            f"`controller` {name!r} has no compiled form: run it with simulate_scenario (engine 'scipy')"
+        )
+    _check_finger(scenario, finger_name)
+    return spec.lower(scenario, finger_name, times)
 
 
-@register_controller("lqr_inf")
-def _lqr_inf(scenario: Scenario, finger_name: str) -> Controller:
-    finger = scenario.fingers[finger_name].finger
-    return FeedbackLinearized(
-        "lqr_inf", finger, GainOuterLoop(lqr_infinite_gain(scenario, finger_name)), scenario.gravity
-    )
+def _finger(scenario: Scenario, finger_name: str):
+    return scenario.fingers[finger_name].finger
 
 
-def pd_gain(scenario: Scenario, finger_name: str) -> NDArray[np.float64]:
-    """The computed-torque PD as a gain on ``[e, de]``: ``[Kp I, Kd I]``, shape (n, 2n)."""
-    n = scenario.fingers[finger_name].finger.n_joints
-    return np.hstack([scenario.pd.kp * np.eye(n), scenario.pd.kd * np.eye(n)])
+def _riccati(scenario: Scenario, finger_name: str, solver: str):
+    ric = lqr_riccati(scenario, finger_name, solver=solver)
+    if not ric.success:
+        what = "integrated" if solver == "dop853" else "solved"
+        raise SmarthandError(f"the Riccati equation of finger {finger_name!r} could not be {what}: {ric.message}")
+    return ric
 
 
-@register_controller("pd")
-def _pd(scenario: Scenario, finger_name: str) -> Controller:
-    finger = scenario.fingers[finger_name].finger
-    return FeedbackLinearized("pd", finger, GainOuterLoop(pd_gain(scenario, finger_name)), scenario.gravity)
+def _pid_law(name: str, gains) -> Build:
+    def build(scenario: Scenario, finger_name: str) -> Controller:
+        f = _finger(scenario, finger_name)
+        g = gains(scenario, finger_name)
+        return FeedbackLinearized(name, f, PIDOuterLoop(g.kp, g.ki, g.kd, f.n_joints), scenario.gravity)
+
+    return build
 
 
-@register_controller("pid_torque")
+def _pid_lowered(gains, *, feedback_linearized: bool = True) -> Lower:
+    def lower(scenario: Scenario, finger_name: str, times) -> CompiledOuterLoop:
+        g = gains(scenario, finger_name)
+        n = _finger(scenario, finger_name).n_joints
+        return CompiledOuterLoop.pid(g.kp, g.ki, g.kd, n, feedback_linearized=feedback_linearized)
+
+    return lower
+
+
+def _gain_law(name: str, gain) -> Build:
+    def build(scenario: Scenario, finger_name: str) -> Controller:
+        return FeedbackLinearized(
+            name, _finger(scenario, finger_name), GainOuterLoop(gain(scenario, finger_name)), scenario.gravity
+        )
+
+    return build
+
+
+def _scenario_pid(scenario: Scenario, finger_name: str):
+    return scenario.pid
+
+
+def _torque_pid(scenario: Scenario, finger_name: str):
+    return scenario.pid_torque[finger_name]
+
+
 def _pid_torque(scenario: Scenario, finger_name: str) -> Controller:
-    n = scenario.fingers[finger_name].finger.n_joints
-    g = scenario.pid_torque[finger_name]
-    return DirectTorque("pid_torque", PIDOuterLoop(*(np.asarray(v, dtype=float) for v in (g.kp, g.ki, g.kd)), n))
+    g = _torque_pid(scenario, finger_name)
+    kp, ki, kd = (np.asarray(v, dtype=float) for v in (g.kp, g.ki, g.kd))
+    return DirectTorque("pid_torque", PIDOuterLoop(kp, ki, kd, _finger(scenario, finger_name).n_joints))
 
 
-def pid_ga_gains(scenario: Scenario, finger_name: str) -> PIDGains:
-    """The gains of the GA-tuned PID of one finger (tuned once per scenario, then memoised).
-
-    See `smarthand.analysis.tuning.tune_pid`; the search runs closed loops, so it lives after the simulation.
-    """
-    from smarthand.analysis.tuning import tune_pid
-
-    return tune_pid(scenario, finger_name).gains
+def _lqr(scenario: Scenario, finger_name: str) -> Controller:
+    ric = _riccati(scenario, finger_name, "dop853")
+    return FeedbackLinearized("lqr", _finger(scenario, finger_name), LQROuterLoop(ric), scenario.gravity)
 
 
-@register_controller("pid_ga")
-def _pid_ga(scenario: Scenario, finger_name: str) -> Controller:
-    finger = scenario.fingers[finger_name].finger
-    g = pid_ga_gains(scenario, finger_name)
-    return FeedbackLinearized("pid_ga", finger, PIDOuterLoop(g.kp, g.ki, g.kd, finger.n_joints), scenario.gravity)
+def _lqr_lowered(scenario: Scenario, finger_name: str, times) -> CompiledOuterLoop:
+    return CompiledOuterLoop.gain(_riccati(scenario, finger_name, "fast").gain_schedule(times))
+
+
+register_controller("pid", build=_pid_law("pid", _scenario_pid), lower=_pid_lowered(_scenario_pid))
+register_controller("lqr", build=_lqr, lower=_lqr_lowered)
+register_controller(
+    "lqr_inf",
+    build=_gain_law("lqr_inf", lqr_infinite_gain),
+    lower=lambda sc, f, times: CompiledOuterLoop.gain(lqr_infinite_gain(sc, f)),
+)
+register_controller(
+    "pd", build=_gain_law("pd", pd_gain), lower=lambda sc, f, times: CompiledOuterLoop.gain(pd_gain(sc, f))
+)
+register_controller("pid_torque", build=_pid_torque, lower=_pid_lowered(_torque_pid, feedback_linearized=False))
+register_controller("pid_ga", build=_pid_law("pid_ga", tuned_pid_gains), lower=_pid_lowered(tuned_pid_gains))

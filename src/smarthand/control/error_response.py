@@ -25,19 +25,70 @@ __all__ = ["pid_error_matrix", "pid_error_response", "pid_overshoot_pct", "pid_p
 
 
 def pid_error_matrix(kp: float, ki: float, kd: float) -> NDArray[np.float64]:
-    """State matrix of ``[z, e, de]`` for one joint under PID, shape (3, 3)."""
+    """State matrix of ``[z, e, de]`` for one joint under PID.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain :math:`K_P` [1/s^2].
+    ki : float
+        Integral gain :math:`K_I` [1/s^3].
+    kd : float
+        Derivative gain :math:`K_D` [1/s].
+
+    Returns
+    -------
+    A : ndarray, shape (3, 3)
+        :math:`\\dot x = A x` for :math:`x = [z, e, \\dot e]`.
+    """
     return np.array([[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [-ki, -kp, -kd]])
 
 
 def pid_poles(kp: float, ki: float, kd: float) -> NDArray[np.complex128]:
-    """Roots of :math:`s^3 + K_D s^2 + K_P s + K_I`."""
+    """Roots of :math:`s^3 + K_D s^2 + K_P s + K_I`.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain :math:`K_P` [1/s^2].
+    ki : float
+        Integral gain :math:`K_I` [1/s^3].
+    kd : float
+        Derivative gain :math:`K_D` [1/s].
+
+    Returns
+    -------
+    poles : ndarray of complex, shape (3,)
+        [1/s].
+    """
     return np.roots([1.0, kd, kp, ki])
 
 
 def pid_error_response(
     kp: float, ki: float, kd: float, e0: ArrayLike, de0: ArrayLike, t: ArrayLike
 ) -> NDArray[np.float64]:
-    """Exact error :math:`e(t)` per joint, shape ``t.shape + (n,)`` [rad], with ``z(0) = 0``."""
+    """Exact error :math:`e(t)` per joint, with ``z(0) = 0``.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain :math:`K_P` [1/s^2].
+    ki : float
+        Integral gain :math:`K_I` [1/s^3].
+    kd : float
+        Derivative gain :math:`K_D` [1/s].
+    e0 : array_like, shape (n,)
+        Initial error of each joint [rad].
+    de0 : array_like, shape (n,)
+        Initial error rate of each joint [rad/s].
+    t : array_like
+        Times [s]; the initial condition holds at its first element.
+
+    Returns
+    -------
+    e : ndarray, shape ``t.shape + (n,)``
+        [rad].
+    """
     t = np.asarray(t, dtype=float)
     e0 = np.atleast_1d(np.asarray(e0, dtype=float))
     de0 = np.atleast_1d(np.asarray(de0, dtype=float))
@@ -51,8 +102,24 @@ def pid_overshoot_pct(kp: float, ki: float, kd: float, *, horizon: float = 60.0)
     r"""Overshoot [%] of the error from :math:`e(0)=1`, :math:`\dot e(0)=0`, :math:`z(0)=0`.
 
     The largest value of :math:`-e(t)` on ``[0, horizon]``, found by a dense
-    scan (the exact propagator over a 0.01 s grid) refined with a bounded
-    scalar minimisation.
+    scan (the exact propagator over 6001 evenly spaced times, 0.01 s apart at
+    the default horizon) refined with a bounded scalar minimisation.
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain :math:`K_P` [1/s^2].
+    ki : float
+        Integral gain :math:`K_I` [1/s^3].
+    kd : float
+        Derivative gain :math:`K_D` [1/s].
+    horizon : float
+        End of the scanned interval [s].
+
+    Returns
+    -------
+    overshoot : float
+        [%]; 0 if the error stays non-negative on the scanned grid.
     """
     A = pid_error_matrix(kp, ki, kd)
     x0 = np.array([0.0, 1.0, 0.0])

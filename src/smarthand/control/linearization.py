@@ -24,6 +24,11 @@ __all__ = ["error_dynamics", "computed_torque"]
 def error_dynamics(n: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """The Brunovsky double integrator ``(A, B)`` of an ``n``-joint finger (eq. 33).
 
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+
     Returns
     -------
     A : ndarray, shape (2n, 2n)
@@ -48,6 +53,8 @@ def computed_torque(
 
     Parameters
     ----------
+    finger : Finger
+        The controller's model of the plant.
     q, dq : ndarray, shape (n,)
         Measured joint angles [rad] and rates [rad/s].
     ddq_d : ndarray, shape (n,)

@@ -16,11 +16,23 @@ from scipy.integrate import OdeSolution, solve_ivp
 
 from smarthand._validation import SmarthandError, as_array, check_square_symmetric
 
-__all__ = ["RiccatiSolution", "solve_differential_riccati", "definiteness"]
+__all__ = ["RiccatiSolution", "check_riccati_problem", "definiteness", "solve_differential_riccati"]
 
 
 def definiteness(M: NDArray[np.float64], *, rtol: float = 1e-12) -> str:
-    """``"positive definite"``, ``"positive semidefinite"`` or ``"indefinite"`` (symmetric `M`)."""
+    """``"positive definite"``, ``"positive semidefinite"`` or ``"indefinite"``.
+
+    Parameters
+    ----------
+    M : ndarray, shape (s, s)
+        A square matrix; the eigenvalues of its symmetric part :math:`(M + M^T)/2` are judged.
+    rtol : float
+        Eigenvalues within ``rtol * max(1, max|eigenvalue|)`` of zero count as zero.
+
+    Returns
+    -------
+    str
+    """
     lam = np.linalg.eigvalsh(0.5 * (M + M.T))
     tol = rtol * max(1.0, float(np.max(np.abs(lam))))
     if lam[0] > tol:
@@ -67,7 +79,17 @@ class RiccatiSolution:
         return self.min_eigenvalue >= -1e-10 * max(1.0, float(np.max(np.abs(self.P))))
 
     def P_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """:math:`P(t)`, shape ``t.shape + (2n, 2n)``, from the integrator's dense output."""
+        """:math:`P(t)` from the integrator's dense output, symmetrised.
+
+        Parameters
+        ----------
+        t : array_like
+            Times in ``[t0, tf]`` [s].
+
+        Returns
+        -------
+        P : ndarray, shape ``t.shape + (2n, 2n)``
+        """
         t = np.asarray(t, dtype=float)
         m = self.P.shape[-1]
         y = self._dense(t.ravel())  # (m*m, k)
@@ -75,13 +97,64 @@ class RiccatiSolution:
         return 0.5 * (P + np.swapaxes(P, -1, -2))
 
     def K_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """Gain :math:`K(t) = R^{-1}B^T P(t)`, shape ``t.shape + (n, 2n)`` (eq. 36)."""
+        """Gain :math:`K(t) = R^{-1}B^T P(t)` (eq. 36).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in ``[t0, tf]`` [s].
+
+        Returns
+        -------
+        K : ndarray, shape ``t.shape + (n, 2n)``
+        """
         return self.R_inv_Bt @ self.P_at(t)
 
     @property
     def K(self) -> NDArray[np.float64]:
         """Gain at the integrator's steps, shape (m, n, 2n)."""
         return self.R_inv_Bt @ self.P
+
+
+def check_riccati_problem(A, B, Q, R, F, t0, tf) -> tuple[NDArray[np.float64], ...]:
+    """Validate the data of a differential Riccati problem (eqs. 37-38); the arrays as float arrays.
+
+    Parameters
+    ----------
+    A : array_like, shape (s, s)
+    B : array_like, shape (s, n)
+    Q, F : array_like, shape (s, s)
+        Symmetric state and terminal weights.
+    R : array_like, shape (n, n)
+        Symmetric positive definite control weight.
+    t0, tf : float
+        Horizon [s], ``tf > t0``.
+
+    Returns
+    -------
+    tuple of ndarray
+        ``(A, B, Q, R, F)``.
+
+    Raises
+    ------
+    SmarthandError
+        Naming the first argument of the wrong shape, not symmetric, or (R) not positive definite.
+    """
+    A = as_array(A, "A")
+    s = A.shape[0] if A.ndim == 2 else -1
+    A = as_array(A, "A", (s, s))
+    B = as_array(B, "B", (s, None))
+    n = B.shape[1]
+    Q, R, F = as_array(Q, "Q"), as_array(R, "R"), as_array(F, "F")
+    check_square_symmetric(Q, "Q", s)
+    check_square_symmetric(F, "F", s)
+    check_square_symmetric(R, "R", n)
+    lam = np.linalg.eigvalsh(R)[0]
+    if lam <= 0:
+        raise SmarthandError(f"`R` must be positive definite; its smallest eigenvalue is {lam:.4g}")
+    if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
+        raise SmarthandError(f"`tf` must be greater than `t0` = {t0}, got {tf}")
+    return A, B, Q, R, F
 
 
 def solve_differential_riccati(
@@ -119,21 +192,31 @@ def solve_differential_riccati(
     Returns
     -------
     RiccatiSolution
+
+    Examples
+    --------
+    The scalar integrator :math:`\\dot x = u` with :math:`Q = R = 1`, :math:`F = 0` has
+    :math:`P(t) = \\tanh(t_f - t)`:
+
+    >>> import numpy as np
+    >>> from smarthand.control import solve_differential_riccati
+    >>> sol = solve_differential_riccati([[0.0]], [[1.0]], [[1.0]], [[1.0]], [[0.0]], 0.0, 5.0)
+    >>> sol.success
+    True
+    >>> print(f"{sol.P_at(4.0)[0, 0]:.8f} {np.tanh(1.0):.8f}")
+    0.76159416 0.76159416
+
+    On the double integrator of one joint (eq. 33) with :math:`Q = I`, the gain far from
+    :math:`t_f` is the infinite-horizon one, :math:`K = [1, \\sqrt 3]`:
+
+    >>> from smarthand.control.linearization import error_dynamics
+    >>> A, B = error_dynamics(1)
+    >>> sol = solve_differential_riccati(A, B, np.eye(2), [[1.0]], np.zeros((2, 2)), 0.0, 20.0)
+    >>> sol.K_at(0.0).round(6)
+    array([[1.      , 1.732051]])
     """
-    A = as_array(A, "A")
-    s = A.shape[0] if A.ndim == 2 else -1
-    A = as_array(A, "A", (s, s))
-    B = as_array(B, "B", (s, None))
-    n = B.shape[1]
-    Q, R, F = as_array(Q, "Q"), as_array(R, "R"), as_array(F, "F")
-    check_square_symmetric(Q, "Q", s)
-    check_square_symmetric(F, "F", s)
-    check_square_symmetric(R, "R", n)
-    lam = np.linalg.eigvalsh(R)[0]
-    if lam <= 0:
-        raise SmarthandError(f"`R` must be positive definite; its smallest eigenvalue is {lam:.4g}")
-    if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
-        raise SmarthandError(f"`tf` must be greater than `t0` = {t0}, got {tf}")
+    A, B, Q, R, F = check_riccati_problem(A, B, Q, R, F, t0, tf)
+    s = A.shape[0]
     R_inv_Bt = np.linalg.solve(R, B.T)
     S = B @ R_inv_Bt
 

@@ -33,14 +33,20 @@ simulation engine gets its gains.
 
 from __future__ import annotations
 
+import hashlib
 import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
+from importlib import resources
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smarthand._validation import SmarthandError, as_array, check_square_symmetric
+from smarthand._cache import CACHE_PREFIX, cached_module
+from smarthand._hermite import compiled_hermite
+from smarthand._validation import SmarthandError
+from smarthand.control.riccati import check_riccati_problem
 
 __all__ = ["FastRiccatiSolution", "solve_riccati_fast"]
 
@@ -50,281 +56,27 @@ FINEST_STEP_SCALE = 0.02
 LONGEST_STEP_SCALE = 8.0
 
 
-# --- compiled kernels (plain Python, compiled lazily with numba.njit(cache=True)) ---------
-
-
-def _matmul(X, Y, out):
-    s, r, c = X.shape[0], X.shape[1], Y.shape[1]
-    for i in range(s):
-        for j in range(c):
-            acc = 0.0
-            for k in range(r):
-                acc += X[i, k] * Y[k, j]
-            out[i, j] = acc
-
-
-def _step_map(Phi, P, out, D, Nn, Dt, piv, b):
-    """out = (Phi21 + Phi22 P)(Phi11 + Phi12 P)^-1, unsymmetrised; D, Nn, Dt (s, s), piv, b (s,) are scratch."""
-    s = P.shape[0]
-    for i in range(s):
-        for j in range(s):
-            d = Phi[i, j]
-            nn = Phi[s + i, j]
-            for k in range(s):
-                d += Phi[i, s + k] * P[k, j]
-                nn += Phi[s + i, s + k] * P[k, j]
-            D[i, j] = d
-            Nn[i, j] = nn
-    # out D = Nn  <=>  D^T out^T = Nn^T: LU of D^T with partial pivoting, in place in Dt
-    for i in range(s):
-        for j in range(s):
-            Dt[i, j] = D[j, i]
-    for k in range(s):
-        p = k
-        big = abs(Dt[k, k])
-        for i in range(k + 1, s):
-            if abs(Dt[i, k]) > big:
-                big = abs(Dt[i, k])
-                p = i
-        piv[k] = p
-        if p != k:
-            for j in range(s):
-                tmp = Dt[k, j]
-                Dt[k, j] = Dt[p, j]
-                Dt[p, j] = tmp
-        inv = 1.0 / Dt[k, k]
-        for i in range(k + 1, s):
-            Dt[i, k] *= inv
-            f = Dt[i, k]
-            for j in range(k + 1, s):
-                Dt[i, j] -= f * Dt[k, j]
-    for r in range(s):
-        for i in range(s):
-            b[i] = Nn[r, i]
-        for k in range(s):
-            p = piv[k]
-            if p != k:
-                tmp = b[k]
-                b[k] = b[p]
-                b[p] = tmp
-        for i in range(1, s):
-            acc = b[i]
-            for j in range(i):
-                acc -= Dt[i, j] * b[j]
-            b[i] = acc
-        for i in range(s - 1, -1, -1):
-            acc = b[i]
-            for j in range(i + 1, s):
-                acc -= Dt[i, j] * b[j]
-            b[i] = acc / Dt[i, i]
-        for i in range(s):
-            out[r, i] = b[i]
-
-
-def _derivatives(P, A, Q, S, dP, ddP, W1, W2, W3):
-    """dP = dP/dtau = sym(P A) + Q - P S P and ddP = sym(dP A) - sym(P S dP), tau = tf - t."""
-    s = P.shape[0]
-    _matmul(P, A, W1)
-    _matmul(P, S, W2)
-    _matmul(W2, P, W3)
-    for i in range(s):
-        for j in range(s):
-            dP[i, j] = W1[i, j] + W1[j, i] + Q[i, j] - W3[i, j]
-    _matmul(dP, A, W1)
-    _matmul(W2, dP, W3)
-    for i in range(s):
-        for j in range(s):
-            ddP[i, j] = W1[i, j] + W1[j, i] - W3[i, j] - W3[j, i]
-
-
-def _copy2(src, dst):
-    for i in range(src.shape[0]):
-        for j in range(src.shape[1]):
-            dst[i, j] = src[i, j]
-
-
-def _grow3(arr, m, cap):
-    out = np.empty((cap, arr.shape[1], arr.shape[2]))
-    for k in range(m):
-        _copy2(arr[k], out[k])
-    return out
-
-
-def _solve_nodes(Phis, A, Q, S, F, total, jmax, h0, tol):
-    """Adaptive dyadic exact-map stepping in tau = tf - t from P(tau = 0) = F.
-
-    Phis[j + 1] = expm(-H h0 2^j) for j = -1..jmax. Returns node positions (units of h0), P, dP/dtau,
-    d2P/dtau2, the largest midpoint error estimate and the largest asymmetry before symmetrisation.
-    """
-    s = F.shape[0]
-    cap = 256
-    pos = np.empty(cap, dtype=np.int64)
-    Ps = np.empty((cap, s, s))
-    dPs = np.empty((cap, s, s))
-    ddPs = np.empty((cap, s, s))
-    W1 = np.empty((s, s))
-    W2 = np.empty((s, s))
-    W3 = np.empty((s, s))
-    D = np.empty((s, s))
-    Nn = np.empty((s, s))
-    Dt = np.empty((s, s))
-    piv = np.empty(s, dtype=np.int64)
-    rhs = np.empty(s)
-    Pn = np.empty((s, s))
-    Pm = np.empty((s, s))
-    dPn = np.empty((s, s))
-    ddPn = np.empty((s, s))
-    pos[0] = 0
-    _copy2(F, Ps[0])
-    _derivatives(Ps[0], A, Q, S, dPs[0], ddPs[0], W1, W2, W3)
-    m = 1
-    j = 0
-    at = 0
-    worst = 0.0
-    asym = 0.0
-    while at < total:
-        while j > 0 and (at % (1 << j) != 0 or at + (1 << j) > total):
-            j -= 1
-        k = m - 1
-        _step_map(Phis[j + 1], Ps[k], Pn, D, Nn, Dt, piv, rhs)
-        _step_map(Phis[j], Ps[k], Pm, D, Nn, Dt, piv, rhs)
-        step_asym = 0.0
-        for a in range(s):
-            for b in range(a + 1, s):
-                step_asym = max(step_asym, abs(Pn[a, b] - Pn[b, a]))
-                v = 0.5 * (Pn[a, b] + Pn[b, a])
-                Pn[a, b] = v
-                Pn[b, a] = v
-                v = 0.5 * (Pm[a, b] + Pm[b, a])
-                Pm[a, b] = v
-                Pm[b, a] = v
-        _derivatives(Pn, A, Q, S, dPn, ddPn, W1, W2, W3)
-        h = h0 * (1 << j)
-        err = 0.0
-        scale = 0.0
-        for a in range(s):
-            for b in range(s):
-                mid = (
-                    0.5 * (Ps[k, a, b] + Pn[a, b])
-                    + (5.0 * h / 32.0) * (dPs[k, a, b] - dPn[a, b])
-                    + (h * h / 64.0) * (ddPs[k, a, b] + ddPn[a, b])
-                )
-                err = max(err, abs(mid - Pm[a, b]))
-                scale = max(scale, abs(Pn[a, b]), abs(Ps[k, a, b]))
-        err /= max(scale, 1e-300)
-        if err > tol and j > 0:
-            j -= 1
-            continue
-        if m == cap:
-            cap *= 2
-            pos2 = np.empty(cap, dtype=np.int64)
-            for i in range(m):
-                pos2[i] = pos[i]
-            pos = pos2
-            Ps = _grow3(Ps, m, cap)
-            dPs = _grow3(dPs, m, cap)
-            ddPs = _grow3(ddPs, m, cap)
-        at += 1 << j
-        pos[m] = at
-        _copy2(Pn, Ps[m])
-        _copy2(dPn, dPs[m])
-        _copy2(ddPn, ddPs[m])
-        m += 1
-        worst = max(worst, err)
-        asym = max(asym, step_asym)
-        if not err < np.inf:
-            break
-        if err < tol / 64.0 and j < jmax:
-            j += 1
-    return pos[:m].copy(), Ps[:m].copy(), dPs[:m].copy(), ddPs[:m].copy(), worst, asym
-
-
-def _expm_levels(X, levels, out):
-    """out[j] = expm(X 2^j) for j = 0..levels-1: scaled Taylor series, then repeated squaring.
-
-    Written here rather than calling `scipy.linalg.expm`, whose BLAS calls cost milliseconds on a
-    busy machine for a 12 x 12 matrix.
-    """
-    s = X.shape[0]
-    norm = 0.0
-    for i in range(s):
-        row = 0.0
-        for j in range(s):
-            row += abs(X[i, j])
-        norm = max(norm, row)
-    squarings = 0
-    while norm > 0.125:
-        norm *= 0.5
-        squarings += 1
-    scale = 0.5**squarings
-    term = np.zeros((s, s))
-    E = np.zeros((s, s))
-    W = np.empty((s, s))
-    Xs = np.empty((s, s))
-    for i in range(s):
-        term[i, i] = 1.0
-        E[i, i] = 1.0
-        for j in range(s):
-            Xs[i, j] = X[i, j] * scale
-    for k in range(1, 20):  # ||Xs|| <= 1/8: the remainder after degree 19 is below 1e-30
-        _matmul(term, Xs, W)
-        for i in range(s):
-            for j in range(s):
-                term[i, j] = W[i, j] / k
-                E[i, j] += term[i, j]
-    for _ in range(squarings):
-        _matmul(E, E, W)
-        _copy2(W, E)
-    _copy2(E, out[0])
-    for lev in range(1, levels):
-        _matmul(out[lev - 1], out[lev - 1], out[lev])
-
-
-def _hermite_sample(t_nodes, V, dV, ddV, times, out):
-    """Quintic Hermite of V, shape (m, w) (nodes ascending in t; derivatives in t) at ascending `times` into out.
-
-    Each interval's quintic is converted once to monomial coefficients in u, then evaluated by Horner's rule.
-    """
-    m = t_nodes.shape[0]
-    w = V.shape[1]
-    c = np.empty((6, w))
-    k = 0
-    built = -1
-    for i in range(times.shape[0]):
-        t = times[i]
-        while k < m - 2 and t > t_nodes[k + 1]:
-            k += 1
-        while k > 0 and t < t_nodes[k]:
-            k -= 1
-        h = t_nodes[k + 1] - t_nodes[k]
-        if built != k:
-            for a in range(w):
-                qa, va, aa = V[k, a], h * dV[k, a], h * h * ddV[k, a]
-                qb, vb, ab = V[k + 1, a], h * dV[k + 1, a], h * h * ddV[k + 1, a]
-                c[0, a] = qa
-                c[1, a] = va
-                c[2, a] = 0.5 * aa
-                c[3, a] = 10.0 * (qb - qa) - 6.0 * va - 4.0 * vb - 1.5 * aa + 0.5 * ab
-                c[4, a] = 15.0 * (qa - qb) + 8.0 * va + 7.0 * vb + 1.5 * aa - ab
-                c[5, a] = 6.0 * (qb - qa) - 3.0 * (va + vb) - 0.5 * (aa - ab)
-            built = k
-        u = (t - t_nodes[k]) / h
-        for a in range(w):
-            out[i, a] = c[0, a] + u * (c[1, a] + u * (c[2, a] + u * (c[3, a] + u * (c[4, a] + u * c[5, a]))))
+_KERNEL_NAMES = ("_matmul", "_copy2", "_grow3", "_step_map", "_derivatives", "_solve_nodes", "_expm_levels")
 
 
 @lru_cache(maxsize=1)
-def _kernels():
+def _kernels() -> ModuleType:
+    """The compiled kernels of `riccati_kernels.py`, from the on-disk cache."""
     try:
         import numba
     except ImportError:  # pragma: no cover - numba is a core dependency
         raise ImportError("the fast Riccati solver needs Numba: pip install 'numba>=0.59'") from None
-    jit = numba.njit(cache=True, error_model="numpy")
-    g = globals()
-    kernels = ("_matmul", "_copy2", "_grow3", "_step_map", "_derivatives", "_solve_nodes", "_expm_levels")
-    for name in (*kernels, "_hermite_sample"):
-        g[name] = jit(g[name])
-    return g["_solve_nodes"], g["_hermite_sample"], g["_expm_levels"]
+    text = resources.files("smarthand.control").joinpath("riccati_kernels.py").read_text(encoding="utf-8")
+    binding = (
+        "\n\n# --- bound by smarthand.control.riccati_fast: every kernel compiled, its machine code cached here ---\n"
+        "from numba import njit as _njit  # noqa: E402\n\n"
+        f"for _name in {_KERNEL_NAMES!r}:\n"
+        '    globals()[_name] = _njit(cache=True, error_model="numpy")(globals()[_name])\n'
+    )
+    body = text + binding
+    parts = {"kind": "riccati-kernels", "sha256": hashlib.sha256(body.encode("utf-8")).hexdigest(),
+             "numba": numba.__version__}  # fmt: skip
+    return cached_module(f"{CACHE_PREFIX}riccati", parts, lambda: body).module
 
 
 # --- the public solver ---------------------------------------------------------------
@@ -390,17 +142,39 @@ class FastRiccatiSolution:
         out = np.empty((flat.size, *V.shape[1:]))
         w = int(np.prod(V.shape[1:]))
         flat_nodes = (a.reshape(len(a), w) for a in (V, dV, ddV))
-        _kernels()[1](self.t, *flat_nodes, np.clip(flat[order], self.t[0], self.t[-1]), out.reshape(flat.size, w))
+        compiled_hermite()(
+            self.t, *flat_nodes, np.clip(flat[order], self.t[0], self.t[-1]), out.reshape(flat.size, 1, w)
+        )
         res = np.empty_like(out)
         res[order] = out
         return res.reshape(t.shape + V.shape[1:])
 
     def P_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """:math:`P(t)`, shape ``t.shape + (s, s)``, ``t`` in ``[t0, tf]`` [s]."""
+        """:math:`P(t)` from the quintic dense output.
+
+        Parameters
+        ----------
+        t : array_like
+            Times in ``[t0, tf]``, in any order [s].
+
+        Returns
+        -------
+        P : ndarray, shape ``t.shape + (s, s)``
+        """
         return self._sample(self.P, self.dP, self.ddP, t)
 
     def K_at(self, t: ArrayLike) -> NDArray[np.float64]:
-        """Gain :math:`K(t) = R^{-1}B^T P(t)`, shape ``t.shape + (n, s)`` (eq. 36)."""
+        """Gain :math:`K(t) = R^{-1}B^T P(t)` (eq. 36).
+
+        Parameters
+        ----------
+        t : array_like
+            Times in ``[t0, tf]``, in any order [s].
+
+        Returns
+        -------
+        K : ndarray, shape ``t.shape + (n, s)``
+        """
         return self._sample(*self._gain_nodes, t)
 
     @cached_property
@@ -409,10 +183,19 @@ class FastRiccatiSolution:
         return (np.ascontiguousarray(G @ self.P), np.ascontiguousarray(G @ self.dP), np.ascontiguousarray(G @ self.ddP))
 
     def gain_schedule(self, times: ArrayLike) -> NDArray[np.float64]:
-        """:math:`K` at increasing `times` [s] in ``[t0, tf]``, shape ``(len(times), n, s)``, in compiled code.
+        """:math:`K` at non-decreasing `times` in ``[t0, tf]``, in compiled code.
 
         This is `K_at` for a sorted grid without the sorting, e.g. the
         stage times of a fixed-step integrator.
+
+        Parameters
+        ----------
+        times : array_like, shape (k,)
+            Non-decreasing times in ``[t0, tf]`` [s].
+
+        Returns
+        -------
+        K : ndarray, shape (k, n, s)
         """
         times = np.ascontiguousarray(times, dtype=float)
         if times.ndim != 1:
@@ -426,26 +209,10 @@ class FastRiccatiSolution:
                 raise SmarthandError(f"`times` must lie in [t0, tf] = [{self.t[0]:g}, {self.t[-1]:g}] s")
             w = V.shape[1] * V.shape[2]
             flat_nodes = (a.reshape(len(a), w) for a in (V, dV, ddV))
-            _kernels()[1](self.t, *flat_nodes, np.clip(times, self.t[0], self.t[-1]), out.reshape(times.size, w))
+            compiled_hermite()(
+                self.t, *flat_nodes, np.clip(times, self.t[0], self.t[-1]), out.reshape(times.size, 1, w)
+            )
         return out
-
-
-def _check_inputs(A, B, Q, R, F, t0, tf):
-    A = as_array(A, "A")
-    s = A.shape[0] if A.ndim == 2 else -1
-    A = as_array(A, "A", (s, s))
-    B = as_array(B, "B", (s, None))
-    n = B.shape[1]
-    Q, R, F = as_array(Q, "Q"), as_array(R, "R"), as_array(F, "F")
-    check_square_symmetric(Q, "Q", s)
-    check_square_symmetric(F, "F", s)
-    check_square_symmetric(R, "R", n)
-    lam = np.linalg.eigvalsh(R)[0]
-    if lam <= 0:
-        raise SmarthandError(f"`R` must be positive definite; its smallest eigenvalue is {lam:.4g}")
-    if not (np.isfinite(t0) and np.isfinite(tf)) or tf <= t0:
-        raise SmarthandError(f"`tf` must be greater than `t0` = {t0}, got {tf}")
-    return A, B, 0.5 * (Q + Q.T), R, 0.5 * (F + F.T)
 
 
 def solve_riccati_fast(
@@ -481,7 +248,8 @@ def solve_riccati_fast(
     -------
     FastRiccatiSolution
     """
-    A, B, Q, R, F = _check_inputs(A, B, Q, R, F, t0, tf)
+    A, B, Q, R, F = check_riccati_problem(A, B, Q, R, F, t0, tf)
+    Q, F = 0.5 * (Q + Q.T), 0.5 * (F + F.T)
     if not (isinstance(tol, (int, float)) and 1e-14 <= tol <= 1e-3):
         raise SmarthandError(f"`tol` must be a number in [1e-14, 1e-3], got {tol!r}")
     s = A.shape[0]
@@ -497,9 +265,9 @@ def solve_riccati_fast(
     h0 = T / total
     jmax = int(max(0, min(levels_total, math.floor(math.log2(LONGEST_STEP_SCALE / (lam * h0))))))
     Phis = np.empty((jmax + 2, 2 * s, 2 * s))
-    solve_nodes, _, expm_levels = _kernels()
-    expm_levels(np.ascontiguousarray(-H * (0.5 * h0)), jmax + 2, Phis)
-    pos, P, dP, ddP, worst, asym = solve_nodes(
+    kernels = _kernels()
+    kernels._expm_levels(np.ascontiguousarray(-H * (0.5 * h0)), jmax + 2, Phis)
+    pos, P, dP, ddP, worst, asym = kernels._solve_nodes(
         Phis, np.ascontiguousarray(A), np.ascontiguousarray(Q), np.ascontiguousarray(S), F, total, jmax, h0, tol
     )
     finite = bool(np.all(np.isfinite(P[-1])))

@@ -10,12 +10,9 @@ source as a module into the on-disk cache, imports it and compiles it with
 derivation nor the compilation: it imports the module and loads Numba's
 machine code from the same directory.
 
-The cache
----------
-Directory: ``$SMARTHAND_CACHE_DIR``, else ``$XDG_CACHE_HOME/smarthand``, else
-``~/.cache/smarthand``; if it cannot be written, a per-user temporary
-directory is used instead, with a `CacheWarning` (the cache never makes a
-computation fail). A module is named ``smarthand_dyn_n<n>_<key>.py`` where
+The cache (`smarthand._cache`)
+------------------------------
+A module is named ``smarthand_dyn_n<n>_<key>.py`` where
 ``key`` hashes everything that determines its text (`cache_key_parts`): ``n``,
 the source of the derivation (`smarthand.dynamics.symbolic`) and of this
 generator, `CODEGEN_VERSION`, and the SymPy and Numba versions. A change to
@@ -23,34 +20,36 @@ any of them names a new module, so stale machine code is never loaded. Each
 module also records the SHA-256 of its generated body, checked on load: a
 damaged file is regenerated. `clear_cache` removes everything.
 
-Compiled callers (the simulation engine's kernels) are cached the same way
-through `cached_module`: Numba can only cache a function that reaches the
-dynamics as a module global, not as an argument or a closure.
+Compiled callers (the simulation engine's kernels, the fast Riccati solver)
+are cached the same way through `cached_module`: Numba can only cache a
+function that reaches the dynamics as a module global, not as an argument or
+a closure, and only a module in the cache directory keeps its machine code there.
 """
 
 from __future__ import annotations
 
-import hashlib
-import importlib.util
 import inspect
-import json
-import os
-import shutil
 import sys
-import tempfile
-import threading
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from types import ModuleType
 
 import numpy as np
 import sympy as sp
 from numpy.typing import NDArray
 from sympy.printing.pycode import PythonCodePrinter
 
+from smarthand._cache import (
+    CACHE_PREFIX,
+    CacheWarning,
+    _sha256,
+    cache_dir,
+    cache_key,
+    cached_module,
+    clear_cache,
+    on_clear,
+)
 from smarthand._validation import SmarthandError
 from smarthand.dynamics import symbolic
 from smarthand.dynamics.symbolic import derive_dynamics
@@ -72,17 +71,6 @@ __all__ = [
 
 #: Bump when the meaning of generated code changes without its text changing (e.g. how callers use it).
 CODEGEN_VERSION = 1
-
-#: File-name prefix of everything smarthand writes into the cache directory.
-CACHE_PREFIX = "smarthand_"
-
-_BODY_MARKER = "# --- generated body ---\n"
-_lock = threading.Lock()
-_fallback_dir: Path | None = None
-
-
-class CacheWarning(UserWarning):
-    """The on-disk cache could not be used as configured; a fallback was taken."""
 
 
 def _numba():
@@ -197,71 +185,23 @@ def generate_dynamics_source(n: int) -> str:
 
 
 def dynamics_parameters(finger: Finger, *, g: float) -> NDArray[np.float64]:
-    """The parameter vector ``p``, shape (4n + 1,), of the generated dynamics: L, m, I, r [SI], g [m/s^2]."""
+    """The parameter vector ``p`` of the generated dynamics.
+
+    Parameters
+    ----------
+    finger : Finger
+    g : float
+        Gravitational acceleration [m/s^2].
+
+    Returns
+    -------
+    p : ndarray, shape (4n + 1,)
+        Link lengths [m], masses [kg], inertias [kg m^2], centres of mass [m], then `g` [m/s^2].
+    """
     return np.array([*finger.lengths, *finger.masses, *finger.inertias, *finger.com, float(g)], dtype=float)
 
 
 # --- cache location and keys -------------------------------------------------------
-
-
-def _default_cache_dir() -> Path:
-    env = os.environ.get("SMARTHAND_CACHE_DIR")
-    if env:
-        return Path(env).expanduser()
-    xdg = os.environ.get("XDG_CACHE_HOME")
-    base = Path(xdg).expanduser() if xdg else Path.home() / ".cache"
-    return base / "smarthand"
-
-
-def _writable(directory: Path) -> bool:
-    try:
-        directory.mkdir(parents=True, exist_ok=True)
-        with tempfile.NamedTemporaryFile(dir=directory, prefix=".probe-"):
-            pass
-    except OSError:
-        return False
-    return True
-
-
-def _temporary_cache_dir() -> Path:
-    global _fallback_dir
-    if _fallback_dir is None or not _writable(_fallback_dir):
-        uid = os.getuid() if hasattr(os, "getuid") else "user"
-        candidate = Path(tempfile.gettempdir()) / f"smarthand-cache-{uid}"
-        try:
-            candidate.mkdir(mode=0o700, exist_ok=True)
-            owned = not hasattr(os, "getuid") or candidate.stat().st_uid == os.getuid()
-        except OSError:
-            owned = False
-        _fallback_dir = candidate if owned and _writable(candidate) else Path(tempfile.mkdtemp(prefix="smarthand-"))
-    return _fallback_dir
-
-
-def cache_dir(*, create: bool = True) -> Path:
-    """The directory of the on-disk cache (see the module docstring for how it is chosen).
-
-    Parameters
-    ----------
-    create : bool
-        Create it, and fall back to a per-user temporary directory with a
-        `CacheWarning` if it cannot be written. With ``False``, return the
-        configured path as is.
-    """
-    directory = _default_cache_dir()
-    if not create or _writable(directory):
-        return directory
-    fallback = _temporary_cache_dir()
-    warnings.warn(
-        f"smarthand cache directory {str(directory)!r} is not writable; using {str(fallback)!r} instead "
-        "(set SMARTHAND_CACHE_DIR to choose another)",
-        CacheWarning,
-        stacklevel=2,
-    )
-    return fallback
-
-
-def _sha256(text: str) -> str:
-    return hashlib.sha256(text.encode("utf-8")).hexdigest()
 
 
 @lru_cache(maxsize=1)
@@ -274,6 +214,11 @@ def _code_fingerprints() -> dict[str, str]:
 
 def cache_key_parts(n: int) -> dict[str, object]:
     """Everything that determines the generated module of an ``n``-link finger, without deriving it.
+
+    Parameters
+    ----------
+    n : int
+        Number of links, >= 1.
 
     Returns
     -------
@@ -291,153 +236,6 @@ def cache_key_parts(n: int) -> dict[str, object]:
         "sympy": sp.__version__,
         "numba": _numba().__version__,
     }
-
-
-def cache_key(parts: dict[str, object]) -> str:
-    """A 20-hex-digit key hashing `parts` (a JSON-serialisable mapping, order-independent)."""
-    return _sha256(json.dumps(parts, sort_keys=True, default=str))[:20]
-
-
-# --- writing and importing cached modules ------------------------------------------
-
-
-def _atomic_write(path: Path, text: str) -> None:
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}-", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _wrap(body: str, key: str, parts: dict[str, object]) -> str:
-    header = (
-        "# Generated by smarthand; do not edit. Delete with smarthand.dynamics.codegen.clear_cache().\n"
-        f"# key {key}: {json.dumps(parts, sort_keys=True, default=str)}\n"
-        f"# body sha256 {_sha256(body)}\n"
-    )
-    return header + _BODY_MARKER + body
-
-
-def _intact(path: Path) -> bool:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError):
-        return False
-    head, sep, body = text.partition(_BODY_MARKER)
-    return bool(sep) and f"# body sha256 {_sha256(body)}\n" in head
-
-
-def _import_file(name: str, path: Path) -> ModuleType:
-    if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(path):
-        return sys.modules[name]
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules[name] = module
-    try:
-        spec.loader.exec_module(module)
-    except BaseException:
-        del sys.modules[name]
-        raise
-    return module
-
-
-@dataclass(frozen=True)
-class CachedModule:
-    """A generated module imported from the cache.
-
-    Attributes
-    ----------
-    module : module
-    path : Path
-        Its file.
-    key : str
-        The hash in its name.
-    from_cache : bool
-        Whether the file was already there (nothing was generated).
-    """
-
-    module: ModuleType
-    path: Path
-    key: str
-    from_cache: bool
-
-
-def cached_module(prefix: str, parts: dict[str, object], make_body: Callable[[], str]) -> CachedModule:
-    """Import the module ``<prefix>_<cache_key(parts)>`` from the cache, generating it first if absent.
-
-    Parameters
-    ----------
-    prefix : str
-        Module-name prefix, a Python identifier, e.g. ``"smarthand_dyn_n3"``.
-    parts : dict
-        Everything the body depends on (hashed into the name).
-    make_body : callable
-        ``make_body() -> str``, the module text; called only on a cache miss.
-    """
-    if not prefix.isidentifier() or not prefix.startswith(CACHE_PREFIX):
-        raise SmarthandError(f"`prefix` must be an identifier starting with {CACHE_PREFIX!r}, got {prefix!r}")
-    key = cache_key(parts)
-    name = f"{prefix}_{key}"
-    with _lock:
-        directory = cache_dir()
-        path = directory / f"{name}.py"
-        hit = path.exists() and _intact(path)
-        if not hit:
-            try:
-                _atomic_write(path, _wrap(make_body(), key, parts))
-            except OSError as exc:
-                fallback = _temporary_cache_dir()
-                warnings.warn(
-                    f"cannot write {str(path)!r} ({exc.strerror}); using {str(fallback)!r}", CacheWarning, stacklevel=2
-                )
-                path = fallback / f"{name}.py"
-                _atomic_write(path, _wrap(make_body(), key, parts))
-        return CachedModule(module=_import_file(name, path), path=path, key=key, from_cache=hit)
-
-
-def _machine_code_dirs(directory: Path) -> list[Path]:
-    """Where Numba keeps the machine code of modules in `directory`: next to them, or under NUMBA_CACHE_DIR."""
-    dirs = [directory / "__pycache__"]
-    numba_dir = os.environ.get("NUMBA_CACHE_DIR")
-    if numba_dir:
-        dirs += [Path(root) for root, _, _ in os.walk(Path(numba_dir).expanduser())]
-    return [d for d in dirs if d.is_dir()]
-
-
-def clear_cache(*, directory: str | Path | None = None) -> int:
-    """Delete every smarthand module and its Numba machine code from the cache.
-
-    Parameters
-    ----------
-    directory : path, optional
-        Default: `cache_dir` (without creating it). Machine code is removed
-        from its ``__pycache__`` and, when ``NUMBA_CACHE_DIR`` is set, from there.
-
-    Returns
-    -------
-    int
-        Number of files removed.
-    """
-    directory = cache_dir(create=False) if directory is None else Path(directory)
-    removed = 0
-    if directory.is_dir():
-        for entry in directory.iterdir():
-            if entry.name.startswith(CACHE_PREFIX) and entry.is_file():
-                entry.unlink(missing_ok=True)
-                removed += 1
-    for sub in _machine_code_dirs(directory):
-        for entry in sub.iterdir():
-            if entry.name.startswith(CACHE_PREFIX) and entry.is_file():
-                entry.unlink(missing_ok=True)
-                removed += 1
-    pycache = directory / "__pycache__"
-    if pycache.is_dir() and not any(pycache.iterdir()):
-        shutil.rmtree(pycache, ignore_errors=True)
-    compiled_dynamics.cache_clear()
-    return removed
 
 
 # --- the compiled dynamics -----------------------------------------------------------
@@ -512,3 +310,6 @@ def compiled_dynamics(n: int) -> CompiledDynamics:
         key=cm.key,
         from_cache=cm.from_cache,
     )
+
+
+on_clear(compiled_dynamics.cache_clear)

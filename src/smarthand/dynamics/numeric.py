@@ -62,6 +62,7 @@ def mass_matrix(finger: Finger, q: ArrayLike) -> NDArray[np.float64]:
 
     Parameters
     ----------
+    finger : Finger
     q : array_like, shape (n,)
         Joint angles [rad].
 
@@ -74,17 +75,57 @@ def mass_matrix(finger: Finger, q: ArrayLike) -> NDArray[np.float64]:
 
 
 def coriolis(finger: Finger, q: ArrayLike, dq: ArrayLike) -> NDArray[np.float64]:
-    """Coriolis/centripetal vector :math:`C(q, \\dot q)`, shape (n,) [N m] (eq. 22)."""
+    """Coriolis/centripetal vector :math:`C(q, \\dot q)` (eq. 22).
+
+    Parameters
+    ----------
+    finger : Finger
+    q, dq : array_like, shape (n,)
+        Joint angles [rad] and rates [rad/s].
+
+    Returns
+    -------
+    C : ndarray, shape (n,)
+        [N m].
+    """
     return np.asarray(_compiled(finger.n_joints)["C"](*_state(finger, q, dq), *_params(finger, 0.0)), dtype=float)[:, 0]
 
 
 def gravity_vector(finger: Finger, q: ArrayLike, *, g: float = STANDARD_GRAVITY) -> NDArray[np.float64]:
-    """Gravity vector :math:`G(q)`, shape (n,) [N m], gravity `g` [m/s^2] along -y (eq. 22)."""
+    """Gravity vector :math:`G(q)` (eq. 22).
+
+    Parameters
+    ----------
+    finger : Finger
+    q : array_like, shape (n,)
+        Joint angles [rad].
+    g : float
+        Gravitational acceleration along :math:`-y` of the finger plane [m/s^2].
+
+    Returns
+    -------
+    G : ndarray, shape (n,)
+        [N m].
+    """
     return np.asarray(_compiled(finger.n_joints)["G"](*_state(finger, q), *_params(finger, g)), dtype=float)[:, 0]
 
 
 def nonlinear_terms(finger: Finger, q: ArrayLike, dq: ArrayLike, *, g: float = STANDARD_GRAVITY) -> NDArray[np.float64]:
-    """:math:`N(q, \\dot q) = C(q, \\dot q) + G(q)`, shape (n,) [N m] (eq. 23)."""
+    """:math:`N(q, \\dot q) = C(q, \\dot q) + G(q)` (eq. 23).
+
+    Parameters
+    ----------
+    finger : Finger
+    q, dq : array_like, shape (n,)
+        Joint angles [rad] and rates [rad/s].
+    g : float
+        Gravitational acceleration along :math:`-y` of the finger plane [m/s^2].
+
+    Returns
+    -------
+    N : ndarray, shape (n,)
+        [N m].
+    """
     return coriolis(finger, q, dq) + gravity_vector(finger, q, g=g)
 
 
@@ -92,6 +133,14 @@ def mass_matrix_and_bias(
     finger: Finger, q: ArrayLike, dq: ArrayLike, *, g: float = STANDARD_GRAVITY
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """:math:`M(q)` and :math:`N(q, \\dot q)` in one evaluation (the simulator's hot path).
+
+    Parameters
+    ----------
+    finger : Finger
+    q, dq : array_like, shape (n,)
+        Joint angles [rad] and rates [rad/s].
+    g : float
+        Gravitational acceleration along :math:`-y` of the finger plane [m/s^2].
 
     Returns
     -------
@@ -107,7 +156,23 @@ def mass_matrix_and_bias(
 def inverse_dynamics(
     finger: Finger, q: ArrayLike, dq: ArrayLike, ddq: ArrayLike, *, g: float = STANDARD_GRAVITY
 ) -> NDArray[np.float64]:
-    """Joint torques :math:`\\tau = M\\ddot q + C + G`, shape (n,) [N m]."""
+    """Joint torques :math:`\\tau = M\\ddot q + C + G`.
+
+    Parameters
+    ----------
+    finger : Finger
+    q, dq : array_like, shape (n,)
+        Joint angles [rad] and rates [rad/s].
+    ddq : array_like, shape (n,)
+        Joint accelerations [rad/s^2].
+    g : float
+        Gravitational acceleration along :math:`-y` of the finger plane [m/s^2].
+
+    Returns
+    -------
+    tau : ndarray, shape (n,)
+        [N m].
+    """
     ddq = as_array(ddq, "ddq", (finger.n_joints,))
     return mass_matrix(finger, q) @ ddq + nonlinear_terms(finger, q, dq, g=g)
 
@@ -115,18 +180,60 @@ def inverse_dynamics(
 def forward_dynamics(
     finger: Finger, q: ArrayLike, dq: ArrayLike, tau: ArrayLike, *, g: float = STANDARD_GRAVITY
 ) -> NDArray[np.float64]:
-    """Joint accelerations :math:`\\ddot q = M^{-1}(\\tau - N)`, shape (n,) [rad/s^2] (eq. 25)."""
+    """Joint accelerations :math:`\\ddot q = M^{-1}(\\tau - N)` (eq. 25).
+
+    Parameters
+    ----------
+    finger : Finger
+    q, dq : array_like, shape (n,)
+        Joint angles [rad] and rates [rad/s].
+    tau : array_like, shape (n,)
+        Joint torques [N m].
+    g : float
+        Gravitational acceleration along :math:`-y` of the finger plane [m/s^2].
+
+    Returns
+    -------
+    ddq : ndarray, shape (n,)
+        [rad/s^2].
+    """
     tau = as_array(tau, "tau", (finger.n_joints,))
     M, N = mass_matrix_and_bias(finger, q, dq, g=g)
     return np.linalg.solve(M, tau - N)
 
 
 def kinetic_energy(finger: Finger, q: ArrayLike, dq: ArrayLike) -> float:
-    """:math:`T = \\tfrac12 \\dot q^T M(q) \\dot q` [J]."""
+    """Kinetic energy :math:`T = \\tfrac12 \\dot q^T M(q) \\dot q` [J].
+
+    Parameters
+    ----------
+    finger : Finger
+    q, dq : array_like, shape (n,)
+        Joint angles [rad] and rates [rad/s].
+
+    Returns
+    -------
+    T : float
+        [J].
+    """
     dq = as_array(dq, "dq", (finger.n_joints,))
     return float(0.5 * dq @ mass_matrix(finger, q) @ dq)
 
 
 def potential_energy(finger: Finger, q: ArrayLike, *, g: float = STANDARD_GRAVITY) -> float:
-    """:math:`V = \\sum_k m_k g\\, y_{c,k}` [J], zero at the height of joint 1."""
+    """Potential energy :math:`V = \\sum_k m_k g\\, y_{c,k}` [J], zero at the height of joint 1.
+
+    Parameters
+    ----------
+    finger : Finger
+    q : array_like, shape (n,)
+        Joint angles [rad].
+    g : float
+        Gravitational acceleration along :math:`-y` of the finger plane [m/s^2].
+
+    Returns
+    -------
+    V : float
+        [J].
+    """
     return float(_compiled(finger.n_joints)["V"](*_state(finger, q), *_params(finger, g)))

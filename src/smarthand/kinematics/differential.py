@@ -52,6 +52,8 @@ def joint_velocities(finger: Finger, q: ArrayLike, v: ArrayLike) -> NDArray[np.f
 
     Parameters
     ----------
+    finger : Finger
+        With exactly two independent coordinates (``n_independent == 2``), so that :math:`J S` is square.
     q : array_like, shape (..., n)
         Joint angles [rad].
     v : array_like, shape (..., 2)
@@ -72,6 +74,8 @@ def joint_accelerations(finger: Finger, q: ArrayLike, dq: ArrayLike, a: ArrayLik
 
     Parameters
     ----------
+    finger : Finger
+        With exactly two independent coordinates (``n_independent == 2``), so that :math:`J S` is square.
     q, dq : array_like, shape (..., n)
         Joint angles [rad] and rates [rad/s].
     a : array_like, shape (..., 2)

@@ -75,6 +75,7 @@ def jacobian(finger: Finger, q: ArrayLike) -> NDArray[np.float64]:
 
     Parameters
     ----------
+    finger : Finger
     q : array_like, shape (..., n)
         Joint angles [rad].
 
@@ -97,6 +98,7 @@ def jacobian_dot(finger: Finger, q: ArrayLike, dq: ArrayLike) -> NDArray[np.floa
 
     Parameters
     ----------
+    finger : Finger
     q, dq : array_like, shape (..., n)
         Joint angles [rad] and rates [rad/s].
 
@@ -116,5 +118,17 @@ def jacobian_dot(finger: Finger, q: ArrayLike, dq: ArrayLike) -> NDArray[np.floa
 
 
 def coupled_jacobian(finger: Finger, q: ArrayLike) -> NDArray[np.float64]:
-    r"""Jacobian with respect to the independent coordinates, :math:`J S`, shape (..., 2, k)."""
+    r"""Jacobian with respect to the independent coordinates, :math:`J S`.
+
+    Parameters
+    ----------
+    finger : Finger
+    q : array_like, shape (..., n)
+        Joint angles [rad].
+
+    Returns
+    -------
+    J_theta : ndarray, shape (..., 2, k)
+        [m/rad], ``k = finger.n_independent``.
+    """
     return jacobian(finger, q) @ finger.coupling_matrix

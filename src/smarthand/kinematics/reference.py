@@ -15,6 +15,7 @@ and its test).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -68,8 +69,31 @@ class JointReference:
         q = self._poly(tc)
         return q, self._poly(tc, 1) * inside, self._poly(tc, 2) * inside
 
+    @cached_property
+    def node_values(self) -> tuple[NDArray[np.float64], ...]:
+        """Node times and the interpolant's ``q_d, dq_d, ddq_d`` there, each C-contiguous, shapes (m,), (m, n).
+
+        What a compiled evaluator of the same quintic Hermite interpolant needs (`smarthand._hermite`).
+        """
+        tn = np.ascontiguousarray(self.t_nodes, dtype=float)
+        return (tn, *(np.ascontiguousarray(a, dtype=float) for a in self(tn)))
+
     def exact(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """The reference from inverse kinematics solved at `t` itself (no interpolation)."""
+        """The reference from inverse kinematics solved at `t` itself (no interpolation).
+
+        The interpolant at `t` seeds the solver; rates and accelerations follow from the path's
+        through the Jacobian (eqs. 14-15).
+
+        Parameters
+        ----------
+        t : array_like, shape (m,) or scalar
+            Times [s].
+
+        Returns
+        -------
+        q_d, dq_d, ddq_d : ndarray, shape (m, n)
+            Desired joint angles [rad], rates [rad/s] and accelerations [rad/s^2].
+        """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         p, v, a = self.path.evaluate(t)
         q = self.solver.solve(p, initial=self._poly(np.clip(t, self.path.t0, self.path.tf))).q

@@ -9,11 +9,9 @@ from smarthand.models.scenario import (
     PIDGains,
     Scenario,
     ScenarioError,
-    default_scenario,
-    default_scenario_text,
-    load_scenario,
-    scenario_from_dict,
 )
+from smarthand.models.scenario_files import default_scenario, default_scenario_text, load_scenario
+from smarthand.models.scenario_validation import scenario_from_dict
 
 __all__ = [
     "Finger",

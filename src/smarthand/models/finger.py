@@ -166,7 +166,19 @@ class Finger:
         return float(sum(self.lengths))
 
     def within_limits(self, q, *, tol: float = 1e-9) -> NDArray[np.bool_]:
-        """Whether joint angles `q`, shape (..., n) [rad], are inside the limits (± `tol`)."""
+        """Whether joint angles `q` are inside the limits (± `tol`).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint angles [rad].
+        tol : float
+            Slack allowed beyond each limit [rad].
+
+        Returns
+        -------
+        inside : ndarray of bool, shape (...)
+        """
         q = np.asarray(q, dtype=float)
         lim = self.limits_array
         return np.all((q >= lim[:, 0] - tol) & (q <= lim[:, 1] + tol), axis=-1)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import default_scenario
+from smarthand.models.scenario_files import default_scenario
 
 __all__ = ["paper_thumb", "paper_index"]
 

@@ -16,7 +16,7 @@ from matplotlib.path import Path
 
 from smarthand.kinematics.workspace import workspace_boundary
 from smarthand.models.finger import Finger
-from smarthand.simulation.closed_loop import SimulationResult
+from smarthand.simulation.result import SimulationResult
 
 __all__ = ["plot_workspace", "plot_tracking", "workspace_overlap"]
 
@@ -27,6 +27,15 @@ def workspace_overlap(
     a: Finger, b: Finger, *, resolution: int = 250
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
     """Where two workspaces overlap, on a grid over both.
+
+    Each workspace is the polygon of `workspace_boundary`; the grid spans the bounding box of both.
+
+    Parameters
+    ----------
+    a, b : Finger
+        Fingers with two independent coordinates, in the same hand frame.
+    resolution : int
+        Grid points ``r`` along each axis.
 
     Returns
     -------
@@ -116,7 +125,19 @@ def plot_workspace(
 
 
 def plot_tracking(result: SimulationResult, *, title: str | None = None) -> Figure:
-    """Figures 5-8: tracking errors (left) and desired vs. actual joint angles (right), in degrees."""
+    """Figures 5-8: tracking errors (left) and desired vs. actual joint angles (right), in degrees.
+
+    Parameters
+    ----------
+    result : SimulationResult
+        The run to draw.
+    title : str, optional
+        Figure title. Default: the controller and the finger of `result`.
+
+    Returns
+    -------
+    Figure
+    """
     # a fixed layout: a layout engine would draw every figure twice, and these are saved by the dozen
     fig = Figure(figsize=(11, 4.2))
     fig.subplots_adjust(left=0.065, right=0.985, bottom=0.12, top=0.86, wspace=0.22)

@@ -8,8 +8,9 @@ import numpy as np
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
 
-from smarthand.analysis.robustness import SUMMARY_METRICS, SweepResult, Table, worst_joint
-from smarthand.simulation.closed_loop import SimulationResult
+from smarthand.analysis.sweep import SweepResult
+from smarthand.analysis.tables import SUMMARY_METRICS, Table, worst_joint
+from smarthand.simulation.result import SimulationResult
 
 __all__ = ["plot_boxes", "plot_heatmap", "plot_worst_runs"]
 
@@ -27,6 +28,19 @@ def plot_boxes(table: Table, *, duration: float, title: str | None = None) -> Fi
 
     Failed runs are left out (their count is in the summary table); unsettled runs are left out of
     the settling-time boxes. Axes with positive values spanning more than two decades are logarithmic.
+
+    Parameters
+    ----------
+    table : Table
+        A study's table (`RobustnessResult.table`).
+    duration : float
+        The motion duration whose rows are drawn [s].
+    title : str, optional
+        Default: the duration's.
+
+    Returns
+    -------
+    Figure
     """
     sub = table.where(table["duration_s"] == duration)
     fingers = list(dict.fromkeys(sub["finger"]))
@@ -53,7 +67,19 @@ def plot_boxes(table: Table, *, duration: float, title: str | None = None) -> Fi
 
 
 def plot_heatmap(result: SweepResult, finger: str) -> Figure:
-    """The sweep's integral of the squared tracking error of one finger over the grid (log colour scale)."""
+    """The sweep's integral of the squared tracking error of one finger over the grid (log colour scale).
+
+    Parameters
+    ----------
+    result : SweepResult
+    finger : str
+        A key of ``result.cost``.
+
+    Returns
+    -------
+    Figure
+        The best point starred, failed points crossed.
+    """
     (xn, xv), (yn, yv) = result.x, result.y
     cost = result.cost[finger]
     fig = Figure(figsize=(6.0, 4.8), layout="constrained")
@@ -77,7 +103,18 @@ def plot_heatmap(result: SweepResult, finger: str) -> Figure:
 
 
 def plot_worst_runs(runs: Mapping[str, SimulationResult], *, title: str | None = None) -> Figure:
-    """Desired and actual angles [deg] and actuator torques [N m] of each labelled run, one row per run."""
+    """Desired and actual angles [deg] and actuator torques [N m] of each labelled run, one row per run.
+
+    Parameters
+    ----------
+    runs : mapping of str to SimulationResult
+        Label to run (e.g. the `smarthand.analysis.robustness.worst_runs`).
+    title : str, optional
+
+    Returns
+    -------
+    Figure
+    """
     fig = Figure(figsize=(10.0, 2.6 * len(runs)), layout="constrained")
     axes = fig.subplots(len(runs), 2, squeeze=False)
     for r, (label, res) in enumerate(runs.items()):

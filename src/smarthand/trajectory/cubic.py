@@ -87,10 +87,19 @@ class CubicTrajectory:
     tf: float
 
     def evaluate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-        """Position [m], velocity [m/s] and acceleration [m/s^2] at times `t` [s].
+        """Position, velocity and acceleration at times `t` (eqs. 1-3).
 
-        Returns arrays of shape ``t.shape + (d,)``. Times are clipped to
-        ``[t0, tf]`` and velocity and acceleration are zero outside it.
+        Times are clipped to ``[t0, tf]`` and velocity and acceleration are zero outside it.
+
+        Parameters
+        ----------
+        t : array_like
+            Times [s].
+
+        Returns
+        -------
+        p, v, a : ndarray, shape ``t.shape + (d,)``
+            Position [m], velocity [m/s] and acceleration [m/s^2].
         """
         t = np.asarray(t, dtype=float)
         tc = (np.clip(t, self.t0, self.tf) - self.t0)[..., None]
@@ -105,6 +114,19 @@ class CubicTrajectory:
 def cubic_trajectory(
     t0: float, p0: ArrayLike, v0: ArrayLike, tf: float, pf: ArrayLike, vf: ArrayLike
 ) -> CubicTrajectory:
-    """The cubic trajectory through ``(t0, p0, v0)`` and ``(tf, pf, vf)`` (eqs. 1-7), in ``t - t0``."""
+    """The cubic trajectory through ``(t0, p0, v0)`` and ``(tf, pf, vf)`` (eqs. 1-7), in ``t - t0``.
+
+    Parameters
+    ----------
+    t0, tf : float
+        Initial and terminal time [s], ``tf > t0``.
+    p0, v0, pf, vf : array_like, shape (d,)
+        Position [m] and velocity [m/s] at ``t0`` and ``tf``, one entry per
+        Cartesian coordinate.
+
+    Returns
+    -------
+    CubicTrajectory
+    """
     t0, tf = _span(t0, tf)
     return CubicTrajectory(cubic_coefficients(0.0, p0, v0, float(tf) - float(t0), pf, vf), float(t0), float(tf))

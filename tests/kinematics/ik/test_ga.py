@@ -31,6 +31,28 @@ def test_ga_is_seeded_and_per_target_independent():
     assert not np.array_equal(a.q, c.q)
 
 
+@pytest.mark.parametrize("finger", [paper_thumb(), paper_index()], ids=["thumb", "index"])
+def test_ga_answer_does_not_depend_on_the_neighbours(finger):
+    # a small budget leaves each answer short of convergence, where it still shows which seed produced it
+    _, p = held_out_targets(finger, 4, rng=11)
+    alone = np.vstack([inverse_kinematics(finger, t, method="ga", rng=5, maxiter=30).q for t in p])
+    for order in ([0, 1, 2, 3], [3, 2, 1, 0], [2, 0, 3, 1], [1, 1, 0]):
+        batch = inverse_kinematics(finger, p[order], method="ga", rng=5, maxiter=30)
+        np.testing.assert_array_equal(batch.q, alone[order], err_msg=f"order {order}")
+
+
+def test_ga_message_names_the_target_that_did_not_converge():
+    # with 100 generations the search for the out-of-reach target settles on the boundary, the other does not
+    finger = paper_thumb()
+    _, p = held_out_targets(finger, 1, rng=3)
+    res = inverse_kinematics(finger, [[0.2, 0.0], p[0]], method="ga", rng=0, maxiter=100)
+    x, y = p[0]
+    assert res.message.endswith(
+        f"differential evolution did not converge for 1 target(s) (first: #1, at ({x:.6g}, {y:.6g}) m): "
+        "Maximum number of iterations has been exceeded."
+    )
+
+
 def test_ga_flags_an_unreachable_target():
     res = inverse_kinematics(paper_thumb(), [[0.2, 0.0]], method="ga", rng=0, maxiter=50)
     assert not res.success and not res.reachable[0]

@@ -21,6 +21,13 @@ def two_link_elbow_up(finger: Finger, targets: NDArray[np.float64]) -> NDArray[n
     of the paper's :math:`\tan^{-1}(Y/X)`. Targets out of reach get the arccos
     argument clipped to [-1, 1]: the closest configuration, to be flagged by the caller.
 
+    Parameters
+    ----------
+    finger : Finger
+        A two-link finger (only its lengths and base are read).
+    targets : ndarray, shape (m, 2)
+        Fingertip positions in the hand frame [m].
+
     Returns
     -------
     q : ndarray, shape (m, 2)
@@ -37,7 +44,15 @@ def two_link_elbow_up(finger: Finger, targets: NDArray[np.float64]) -> NDArray[n
 
 @register_ik_method("analytic")
 class AnalyticIK:
-    """The thumb's closed form: a two-link finger without coupling only."""
+    """The thumb's closed form: a two-link finger without coupling only.
+
+    Parameters
+    ----------
+    finger : Finger
+        Two joints and no coupling, else a `SmarthandError`.
+    tolerance : float
+        Distance from a target within which it counts as reached [m].
+    """
 
     name = "analytic"
 
@@ -51,6 +66,19 @@ class AnalyticIK:
         self.tolerance = tolerance
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
+        """The elbow-up solution of each target (`two_link_elbow_up`), angles within `LIMIT_SLACK` put on the limits.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 2)
+            Fingertip positions [m].
+        initial : ndarray, shape (m, 2), optional
+            Ignored: the closed form needs no starting point.
+
+        Returns
+        -------
+        IKResult
+        """
         q = two_link_elbow_up(self.finger, targets)
         # next to the straight finger eq. 10's arccos loses digits (~1e-8 rad): an angle nominally
         # outside a limit by less than LIMIT_SLACK is put on it, then judged on its true position error

@@ -9,7 +9,8 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smarthand._validation import SmarthandError, as_array
+from smarthand._registry import Registry
+from smarthand._validation import as_array
 from smarthand.kinematics.forward import forward_kinematics
 from smarthand.models.finger import Finger
 
@@ -68,7 +69,23 @@ def make_result(
 ) -> IKResult:
     """Build an `IKResult`, measuring errors and limits independently of the method.
 
-    `note`, if given, is appended to the message (e.g. a solver's convergence failures).
+    Parameters
+    ----------
+    finger : Finger
+    targets : ndarray, shape (m, 2)
+        Fingertip positions [m].
+    q : ndarray, shape (m, n)
+        The method's joint angles [rad].
+    method : str
+        Name of the method, stored in the result.
+    tolerance : float
+        Distance from a target within which it counts as reached [m].
+    note : str
+        If not empty, appended to the message (e.g. a solver's convergence failures).
+
+    Returns
+    -------
+    IKResult
     """
     err = np.linalg.norm(forward_kinematics(finger, q) - targets, axis=-1)
     inside = finger.within_limits(q)
@@ -94,34 +111,54 @@ class IKSolver(Protocol):
     name: str
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
-        """Solve for `targets`, shape (m, 2) [m]; `initial`, shape (m, n), seeds iterative methods."""
+        """Joint angles that place the fingertip at each of `targets`.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 2)
+            Fingertip positions [m].
+        initial : ndarray, shape (m, n), optional
+            Starting joint angles of iterative methods [rad]; methods that need none ignore it.
+
+        Returns
+        -------
+        IKResult
+        """
         ...
 
 
-IK_METHODS: dict[str, Callable[..., IKSolver]] = {}
+#: The registered IK methods: name -> factory ``factory(finger, **options) -> IKSolver``.
+IK_METHODS: Registry[Callable[..., IKSolver]] = Registry("method")
 
 
 def register_ik_method(name: str) -> Callable[[Callable[..., IKSolver]], Callable[..., IKSolver]]:
-    """Class decorator adding an IK method factory ``factory(finger, **options)`` to the registry."""
+    """Class decorator adding an IK method factory ``factory(finger, **options)`` to `IK_METHODS`.
 
-    def deco(factory: Callable[..., IKSolver]) -> Callable[..., IKSolver]:
-        IK_METHODS[name] = factory
-        return factory
-
-    return deco
+    Parameters
+    ----------
+    name : str
+        What users select the method by (``method=``, ``--method``, ``fingers.<name>.ik``).
+    """
+    return IK_METHODS.register(name)
 
 
 def make_ik_solver(method: str, finger: Finger, **options) -> IKSolver:
     """Instantiate the registered IK method `method` for `finger`.
+
+    Parameters
+    ----------
+    method : str
+        A key of `IK_METHODS`.
+    finger : Finger
+    **options
+        Passed to the method's factory.
 
     Raises
     ------
     SmarthandError
         If `method` is not registered.
     """
-    if method not in IK_METHODS:
-        raise SmarthandError(f"`method` must be one of {sorted(IK_METHODS)}, got {method!r}")
-    return IK_METHODS[method](finger, **options)
+    return IK_METHODS.lookup(method)(finger, **options)
 
 
 def inverse_kinematics(
@@ -144,6 +181,20 @@ def inverse_kinematics(
     Returns
     -------
     IKResult
+
+    Examples
+    --------
+    Recover the configuration of the paper's thumb from its fingertip position:
+
+    >>> from smarthand.kinematics import forward_kinematics, inverse_kinematics
+    >>> from smarthand.models import paper_thumb
+    >>> thumb = paper_thumb()
+    >>> target = forward_kinematics(thumb, [0.3, -0.6])
+    >>> result = inverse_kinematics(thumb, target, method="analytic")
+    >>> result.success, result.message
+    (True, 'all targets reached')
+    >>> result.q.round(6)
+    array([[ 0.3, -0.6]])
     """
     p = as_array(targets, "targets")
     if p.shape == (2,):

@@ -7,8 +7,9 @@ genetic family: mutation, crossover, selection). It was chosen over DEAP and
 PyGAD because it is maintained with SciPy (already a dependency), is seeded by
 a `numpy.random.Generator`, evaluates a whole population per call
 (``vectorized=True``), and can finish with a gradient polish (L-BFGS-B within
-the bounds). Each target gets its own child seed, so a target's solution does
-not depend on the others in the batch.
+the bounds). Each target's search is seeded from the user's seed and the
+target's own coordinates (`_target_seed`), so a target's solution does not
+depend on the others in the batch, nor on its position there.
 """
 
 from __future__ import annotations
@@ -24,6 +25,26 @@ from smarthand.models.finger import Finger
 __all__ = ["GeneticIK"]
 
 
+def _target_seed(seed: int, target: NDArray[np.float64]) -> np.random.SeedSequence:
+    """The seed of one target's search: `seed` and the target's float64 bytes, as integers, for entropy.
+
+    Parameters
+    ----------
+    seed : int
+        A non-negative integer drawn once per `GeneticIK.solve` from the user's `rng`.
+    target : ndarray, shape (2,)
+        Fingertip position [m].
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        The same for the same `seed` and target, whatever the rest of the batch.
+    """
+    # + 0.0 turns -0.0 into 0.0: the seed depends on the target's value, not on the sign of a zero
+    words = (np.ascontiguousarray(target, dtype=np.float64) + 0.0).view(np.uint64)
+    return np.random.SeedSequence([int(seed), *(int(w) for w in words)])
+
+
 @register_ik_method("ga")
 class GeneticIK:
     """Differential evolution on :math:`f_1^2 + f_2^2` within the joint limits.
@@ -32,7 +53,9 @@ class GeneticIK:
     ----------
     finger : Finger
     rng : numpy.random.Generator, int or None
-        Seed; the same seed and targets give the same solutions.
+        Seed. `solve` draws one integer from it and seeds each target's
+        search with that integer and the target itself, so the same seed and
+        target give the same solution, whatever else is in the batch.
     popsize : int
         Population size multiplier (SciPy's ``popsize``).
     maxiter : int
@@ -67,13 +90,27 @@ class GeneticIK:
         self.tolerance = tolerance
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
+        """One seeded differential-evolution search per target over the box of independent coordinates.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 2)
+            Fingertip positions [m].
+        initial : ndarray, shape (m, n), optional
+            Ignored: each search starts from its own random population.
+
+        Returns
+        -------
+        IKResult
+            Searches that did not converge are named in its message.
+        """
         f = self.finger
         S = f.coupling_matrix
         bounds = list(map(tuple, f.independent_limits))
-        seeds = np.random.SeedSequence(int(np.random.default_rng(self.rng).integers(2**63))).spawn(len(targets))
+        seed = int(np.random.default_rng(self.rng).integers(2**63))
         q = np.empty((len(targets), f.n_joints))
         failures = []
-        for i, (target, seed) in enumerate(zip(targets, seeds)):
+        for i, target in enumerate(targets):
 
             def cost(theta: NDArray[np.float64], target=target) -> NDArray[np.float64]:
                 # vectorized: theta has shape (k, popsize); scale to mm^2 so tolerances are well posed
@@ -83,7 +120,7 @@ class GeneticIK:
             res = differential_evolution(
                 cost,
                 bounds,
-                rng=np.random.default_rng(seed),
+                rng=np.random.default_rng(_target_seed(seed, target)),
                 popsize=self.popsize,
                 maxiter=self.maxiter,
                 tol=self.tol,
@@ -94,12 +131,12 @@ class GeneticIK:
             )
             q[i] = S @ res.x
             if not res.success:
-                failures.append(i)
-                reason = str(res.message)
+                failures.append((i, target, str(res.message)))
         note = ""
         if failures:
+            i, (x, y), reason = failures[0]
             note = (
                 f"differential evolution did not converge for {len(failures)} target(s) "
-                f"(first: #{failures[0]}): {reason}"
+                f"(first: #{i}, at ({x:.6g}, {y:.6g}) m): {reason}"
             )
         return make_result(f, targets, q, self.name, self.tolerance, note=note)

@@ -30,11 +30,30 @@ def newton_solve(
     damping: float = 1e-14,
     fixed: NDArray[np.bool_] | None = None,
 ) -> NDArray[np.float64]:
-    """Damped Newton iterations from `theta0`, shape (m, k), for `targets`, shape (m, 2).
+    """Damped Newton iterations from `theta0` for `targets`.
 
-    `fixed`, shape (m, k), holds coordinates at their starting values (the
-    reduced problem on a joint limit). Returns the independent coordinates,
-    shape (m, k), after convergence (step below 1e-15 rad) or `max_iterations`.
+    Each target iterates until its largest step is below 1e-15 rad, or for
+    `max_iterations`. Lengths are measured in units of ``finger.reach``, so that
+    `damping` and the stopping rule do not depend on the finger's size.
+
+    Parameters
+    ----------
+    finger : Finger
+    targets : ndarray, shape (m, 2)
+        Fingertip positions [m].
+    theta0 : ndarray, shape (m, k)
+        Starting independent coordinates [rad].
+    max_iterations : int
+        Largest number of Newton steps.
+    damping : float
+        :math:`\\mu` of the damped least-squares step (dimensionless: the Jacobian is in units of the reach).
+    fixed : ndarray of bool, shape (m, k), optional
+        Coordinates held at their starting values (the reduced problem on a joint limit).
+
+    Returns
+    -------
+    theta : ndarray, shape (m, k)
+        Independent coordinates [rad]; not checked against the targets or the limits.
     """
     S = finger.coupling_matrix
     theta = np.array(theta0, dtype=float)
@@ -62,7 +81,19 @@ def newton_solve(
 
 @register_ik_method("newton")
 class NewtonIK:
-    """Newton-Raphson for any planar finger with two independent coordinates."""
+    """Newton-Raphson for any planar finger with two independent coordinates.
+
+    Parameters
+    ----------
+    finger : Finger
+    tolerance : float
+        Distance from a target within which it counts as reached [m].
+    grid : int
+        Starting points per independent coordinate, evenly spaced inside the joint-limited box (its
+        edges excluded; an unbounded side is taken at :math:`\\pm\\pi`): ``grid**k`` starts in all.
+    max_iterations : int
+        Largest number of Newton steps from each start.
+    """
 
     name = "newton"
 
@@ -81,6 +112,22 @@ class NewtonIK:
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
+        """Newton from `initial`, then from each grid start in turn for the targets not yet reached.
+
+        A target keeps the first solution within the joint limits and `tolerance`; one never reached
+        keeps the solution from `initial` or, without it, from the first grid start.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 2)
+            Fingertip positions [m].
+        initial : ndarray, shape (m, n), optional
+            Starting joint angles [rad] (e.g. the previous sample of a path).
+
+        Returns
+        -------
+        IKResult
+        """
         f = self.finger
         S = f.coupling_matrix
         pinv = np.linalg.pinv(S)

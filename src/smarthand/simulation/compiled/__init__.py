@@ -1,30 +1,23 @@
-"""The compiled simulation engine: fixed-step RK4 closed loops in Numba, single runs and parallel batches."""
+"""The compiled simulation engine: fixed-step RK4 closed loops in Numba, single runs and parallel batches.
 
-from smarthand.simulation.compiled.engine import (
-    COMPILED_CONTROLLERS,
-    SAMPLING_MODES,
-    BatchResult,
-    BatchRun,
-    CompiledOuterLoop,
-    StepGrid,
-    lqr_riccati_fast,
-    perturbed_runs,
-    register_compiled_controller,
-    simulate_batch,
-    simulate_compiled,
-    step_grid,
-)
+``single`` (one run, `simulate_compiled`), ``batch`` (`simulate_batch`),
+``kernel_module`` (the kernels with the generated dynamics bound in),
+``tables`` (the reference at every stage), ``layout`` (what the kernels
+receive, by name) and ``kernels.py`` (the compiled loops themselves, a
+template copied into the on-disk cache).
+"""
+
+from smarthand.simulation.compiled.batch import BatchResult, BatchRun, simulate_batch
+from smarthand.simulation.compiled.single import SAMPLING_MODES, PreparedRun, prepare_run, simulate_compiled
+from smarthand.simulation.grid import StepGrid, step_grid
 
 __all__ = [
-    "COMPILED_CONTROLLERS",
     "SAMPLING_MODES",
     "BatchResult",
     "BatchRun",
-    "CompiledOuterLoop",
+    "PreparedRun",
     "StepGrid",
-    "lqr_riccati_fast",
-    "perturbed_runs",
-    "register_compiled_controller",
+    "prepare_run",
     "simulate_batch",
     "simulate_compiled",
     "step_grid",

@@ -25,10 +25,19 @@ import numpy as np
 import pytest
 
 import smarthand
-import smarthand.cli.main as cli
 import smarthand.cli.output as output
+import smarthand.cli.reproduce as reproduce
+from smarthand.analysis.tables import Table
 from smarthand.cli.main import main
-from smarthand.cli.output import scenario_record
+from smarthand.cli.output import (
+    OutputExistsError,
+    atomic_directory,
+    atomic_file,
+    refuse_existing,
+    scenario_record,
+    table_csv,
+    table_markdown,
+)
 from smarthand.models import load_scenario
 
 #: A short, loosely integrated study: every stage of `reproduce` runs, in a few seconds.
@@ -74,7 +83,7 @@ def quick_config(workdir):
 def real_run(workdir, quick_config):
     """One real `reproduce` (no stubs); its StudyResult is kept for the stubbed runs below."""
     kept = {}
-    original = cli.run_study
+    original = reproduce.run_study
 
     def spy(*args, **kwargs):
         kept["study"] = original(*args, **kwargs)
@@ -82,7 +91,7 @@ def real_run(workdir, quick_config):
 
     out = workdir / "real"
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(cli, "run_study", spy)
+        mp.setattr(reproduce, "run_study", spy)
         o, e = io.StringIO(), io.StringIO()
         with contextlib.redirect_stdout(o), contextlib.redirect_stderr(e):
             code = main(["reproduce", "--config", str(quick_config), "--out", str(out)])
@@ -103,7 +112,7 @@ def fast(monkeypatch, real_run):
 
     import smarthand.plotting.figures as figures
 
-    monkeypatch.setattr(cli, "run_study", run_study)
+    monkeypatch.setattr(reproduce, "run_study", run_study)
     monkeypatch.setattr(figures, "plot_tracking", lambda *a, **k: matplotlib.figure.Figure(figsize=(1, 1)))
     monkeypatch.setattr(figures, "plot_workspace", lambda *a, **k: matplotlib.figure.Figure(figsize=(1, 1)))
     return run_study
@@ -231,6 +240,48 @@ def test_force_replaces_the_directory_whole(fast, tmp_path, quick_config, capsys
     assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no .partial or .old directory left
 
 
+def test_existing_outputs_are_refused_by_the_writers(tmp_path):
+    f = tmp_path / "x.csv"
+    f.write_text("keep")
+    with pytest.raises(OutputExistsError, match=r"output file '.*x\.csv' already exists; pass --force to replace it"):
+        atomic_file(f, "new", force=False)
+    assert f.read_text() == "keep"
+    with pytest.raises(OutputExistsError, match=r"output directory '.*' already exists; pass --force to replace it"):
+        with atomic_directory(tmp_path):
+            pass
+
+
+def test_existing_outputs_are_refused_before_any_work_naming_the_first(tmp_path):
+    new, old = tmp_path / "new.csv", tmp_path / "old.csv"
+    old.write_text("keep")
+    refuse_existing([new, old], force=True)  # --force: nothing to refuse
+    with pytest.raises(OutputExistsError, match=r"output file '.*old\.csv' already exists; pass --force"):
+        refuse_existing([new, old], force=False)
+    refuse_existing([new], force=False)
+
+
+# --- tables as text --------------------------------------------------------------------------------------
+
+
+def test_tables_as_csv_read_back_bit_for_bit_and_as_markdown():
+    x = np.array([0.1, 1 / 3, np.nan, np.inf])
+    t = Table(
+        {
+            "x": x,
+            "ok": np.array([True, False, True, True]),
+            "label": np.array(["a", 'say "hi", twice', "c", "d"], dtype=object),
+            "n": np.arange(4),
+        }
+    )
+    lines = table_csv(t).splitlines()
+    assert lines[0] == "x,ok,label,n" and lines[2] == '0.33333333333333331,false,"say ""hi"", twice",1'
+    back = np.array([float(line.split(",")[0]) for line in lines[1:]])
+    np.testing.assert_array_equal(back, x)  # NaN and inf included
+    md = table_markdown(t, digits=2).splitlines()
+    assert md[:2] == ["| x | ok | label | n |", "|---|---|---|---|"]
+    assert md[3] == '| 0.33 | False | say "hi", twice | 1 |' and md[4].startswith("| n/a |")
+
+
 # --- Ctrl-C at every stage of `reproduce`, in-process ---------------------------------------------------
 
 
@@ -238,12 +289,12 @@ def _interrupt_during_runs(monkeypatch):
     def run_study(scenario, *, progress=None, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "run_study", run_study)
+    monkeypatch.setattr(reproduce, "run_study", run_study)
 
 
 def _interrupt_between_files(monkeypatch):
     calls = []
-    original = cli.atomic_file
+    original = reproduce.atomic_file
 
     def atomic_file(path, text, **kw):
         calls.append(path)
@@ -251,7 +302,7 @@ def _interrupt_between_files(monkeypatch):
             raise KeyboardInterrupt
         original(path, text, **kw)
 
-    monkeypatch.setattr(cli, "atomic_file", atomic_file)
+    monkeypatch.setattr(reproduce, "atomic_file", atomic_file)
 
 
 def _interrupt_halfway_through_a_file(monkeypatch):

@@ -3,11 +3,13 @@
 import csv
 import json
 import re
+import sys
 
 import numpy as np
 import pytest
 
-from smarthand.cli.main import main
+from smarthand import SmarthandError
+from smarthand.cli.main import build_parser, main
 
 
 def read_csv(path):
@@ -52,8 +54,22 @@ def test_robustness_writes_tables_summary_and_figures(tmp_path, capsys):
     assert "| duration_s | controller | finger |" in captured.out
 
 
+def test_robustness_of_the_tuned_pid_draws_its_worst_run(tmp_path, capsys):
+    # pid_ga is tuned before the runs; its worst run is run again on the tuned scenario for the figure
+    ga = "[controllers.pid_ga]\npopsize = 4\nmaxiter = 2\n"
+    out = tmp_path / "study"
+    args = ["study", "robustness", "--n", "2", "--controllers", "pid_ga", "--fingers", "thumb"]
+    assert main(args + ["--config", short_config(tmp_path, ga), "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "tuning pid_ga for thumb, 1 s motion (differential evolution) ..." in captured.out
+    assert {"worst_1s.png", "box_1s.png"} <= {p.name for p in out.iterdir()}
+    record = json.loads((out / "study.json").read_text())
+    assert set(record["pid_ga_gains"]["1"]["thumb"]) == {"kp", "ki", "kd"}
+    assert {r["controller"] for r in read_csv(out / "results.csv")} == {"pid_ga"}
+
+
 def test_robustness_parquet_reads_back_as_the_csv(tmp_path):
-    import pyarrow.parquet as pq
+    pq = pytest.importorskip("pyarrow.parquet", reason="needs pyarrow: pip install 'smarthand[parquet]'")
 
     args = ["study", "robustness", "--n", "2", "--controllers", "pd", "--fingers", "thumb"]
     args += ["--config", short_config(tmp_path)]
@@ -100,6 +116,9 @@ BAD = [
     (["robustness", "--n", "2", "--dt", "0"], r"--dt must be a positive number of seconds, got 0.0"),
     (["robustness", "--n", "2", "--chunk-size", "0"], r"--chunk-size must be an integer >= 1, got 0"),
     (["robustness", "--n", "2", "--seed", "-1"], r"--seed must be a non-negative integer, got -1"),
+    (["robustness", "--n", "2", "--controllers", " , "], r"--controllers must be a comma-separated list, got ' , '"),
+    (["sweep", "--controller", "pid", "--x", "kp", "--y", "kd=1"], r"--x must be PARAM=LOW:HIGH:COUNT or PARAM=V1,V2"),
+    (["sweep", "--controller", "pid", "--x", "kp=1,-2", "--y", "kd=1"], r"--x values must be positive numbers"),
     (["sweep", "--controller", "pid", "--x", "kp=1:10", "--y", "kd=1,2"], r"--x must be PARAM=LOW:HIGH:COUNT"),
     (["sweep", "--controller", "pid", "--x", "kp=0:10:3", "--y", "kd=1,2"], r"with 0 < LOW <= HIGH, got 'kp=0:10:3'"),
     (["sweep", "--controller", "pid", "--x", "q_scale=1,2", "--y", "kd=1"], r"--x parameter of pid must be one of"),
@@ -124,6 +143,24 @@ def test_bad_study_arguments_are_one_line_errors(tmp_path, capsys, args, match):
     lines = err.strip().splitlines()
     assert len(lines) == 1 and re.search(match, lines[0]), err
     assert "Traceback" not in err and not out.exists()
+    # the same message from the command's function itself
+    parsed = build_parser().parse_args(["study", *args, "--out", str(out)])
+    with pytest.raises(SmarthandError, match=match):
+        parsed.func(parsed)
+
+
+@pytest.mark.parametrize(
+    ("option", "module", "match"),
+    [
+        (["--format", "parquet"], "pyarrow", r"--format parquet needs pyarrow: pip install 'smarthand\[parquet\]'"),
+        (["--scheduler", "tcp://h:1"], "distributed", r"--scheduler needs Dask's distributed: pip install"),
+    ],
+)
+def test_a_missing_optional_dependency_is_named_with_its_install_hint(tmp_path, monkeypatch, option, module, match):
+    monkeypatch.setitem(sys.modules, module, None)  # as if it were not installed
+    parsed = build_parser().parse_args(["study", "robustness", "--n", "1", "--out", str(tmp_path / "o"), *option])
+    with pytest.raises(SmarthandError, match=match):
+        parsed.func(parsed)
 
 
 def test_existing_output_is_refused_before_any_work(tmp_path, capsys):
@@ -135,9 +172,14 @@ def test_existing_output_is_refused_before_any_work(tmp_path, capsys):
 
 
 def test_unreachable_scheduler_is_a_clean_error(tmp_path, capsys):
+    pytest.importorskip("distributed", reason="needs Dask's distributed: pip install 'smarthand[dask]'")
     out = tmp_path / "out"
     args = ["study", "robustness", "--n", "1", "--controllers", "pd", "--fingers", "thumb"]
     args += ["--config", short_config(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]
     assert main(args) == 2
     err = capsys.readouterr().err
     assert "`scheduler` 'tcp://127.0.0.1:9': cannot connect to a Dask scheduler" in err and not out.exists()
+    from smarthand.analysis.batches import run_batches
+
+    with pytest.raises(SmarthandError, match=r"`scheduler` 'tcp://127\.0\.0\.1:9': cannot connect to a Dask scheduler"):
+        run_batches([], dt=1e-3, scheduler="tcp://127.0.0.1:9")

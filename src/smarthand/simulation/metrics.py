@@ -89,6 +89,28 @@ def tracking_metrics(t: NDArray[np.float64], e: NDArray[np.float64], tau: NDArra
         Tracking error ``q_d - q`` [rad].
     tau : ndarray, shape (m, n)
         Torques [N m].
+
+    Returns
+    -------
+    Metrics
+        One value per joint of each metric (see the module docs for their definitions).
+
+    Examples
+    --------
+    An error falling linearly from 1 rad to 0 (joint 1) and one crossing from 0.1 to -0.1 rad
+    (joint 2) over 1 s, under a constant 0.01 N m:
+
+    >>> import numpy as np
+    >>> from smarthand.analysis import tracking_metrics
+    >>> t = np.linspace(0.0, 1.0, 101)
+    >>> e = np.column_stack([1.0 - t, 0.1 * (1.0 - 2.0 * t)])
+    >>> m = tracking_metrics(t, e, np.full_like(e, 0.01))
+    >>> m.overshoot_pct
+    (0.0, 100.0)
+    >>> np.round(m.settling_time_s, 6)      # within 2 % of |e(0)| from 0.98 s on; joint 2 never settles
+    array([0.98,  inf])
+    >>> np.round(m.rms_error_rad, 4)        # sqrt(1/3) and 0.1 sqrt(1/3)
+    array([0.5774, 0.0577])
     """
     t, e, tau = np.asarray(t, dtype=float), np.asarray(e, dtype=float), np.asarray(tau, dtype=float)
     if t.ndim != 1 or len(t) < 2 or e.shape[:1] != t.shape or tau.shape != e.shape:

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from smarthand.analysis import settling_time, tracking_metrics
+from smarthand.simulation.metrics import settling_time, tracking_metrics
 
 T = np.linspace(0.0, 10.0, 100001)  # fine grid: trapezoidal error ~ h^2 = 1e-8
 

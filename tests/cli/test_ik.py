@@ -1,6 +1,4 @@
-"""The inverse-kinematics commands: ik, train-anfis, ik-benchmark."""
-
-import json
+"""``smarthand ik``: solutions of the targets, unreachable ones flagged, bad target files refused."""
 
 import numpy as np
 import pytest
@@ -62,65 +60,3 @@ def test_analytic_ik_on_index_is_refused(tmp_path, capsys):
         == 2
     )
     assert "analytic inverse kinematics needs a two-link finger without coupling" in capsys.readouterr().err
-
-
-def test_train_anfis_then_use_the_model(tmp_path, capsys):
-    model = tmp_path / "index.npz"
-    assert main(["train-anfis", "--finger", "index", "--out", str(model)]) == 0
-    assert "saved to" in capsys.readouterr().out
-    tin = _targets(tmp_path, [(0.065, 0.080)])
-    out = tmp_path / "o.csv"
-    assert (
-        main(
-            [
-                "ik",
-                "--finger",
-                "index",
-                "--method",
-                "anfis",
-                "--model",
-                str(model),
-                "--targets",
-                str(tin),
-                "--out",
-                str(out),
-            ]
-        )
-        == 0
-    )
-    assert out.read_text().splitlines()[1].endswith(",true")
-    # a model of the index finger is refused for the thumb
-    assert (
-        main(
-            [
-                "ik",
-                "--finger",
-                "thumb",
-                "--method",
-                "anfis",
-                "--model",
-                str(model),
-                "--targets",
-                str(tin),
-                "--out",
-                str(tmp_path / "o2.csv"),
-            ]
-        )
-        == 2
-    )
-    assert "was trained for finger 'index'" in capsys.readouterr().err
-    # and an existing file is not overwritten without --force
-    assert main(["train-anfis", "--finger", "index", "--out", str(model)]) == 2
-    assert "already exists; pass --force" in capsys.readouterr().err
-
-
-def test_ik_benchmark_table_and_json(tmp_path, capsys):
-    out = tmp_path / "ik.json"
-    assert main(["ik-benchmark", "--n-targets", "30", "--ga-targets", "3", "--out", str(out)]) == 0
-    rows = json.loads(out.read_text())["rows"]
-    by = {(r["finger"], r["method"]): r for r in rows}
-    assert by["thumb", "analytic"]["position_max_m"] < 1e-12
-    assert by["index", "newton"]["position_max_m"] < 1e-12
-    assert by["index", "ga"]["n_targets"] == 3 and by["index", "ga"]["position_max_m"] < 1e-7
-    assert by["index", "anfis"]["position_rms_m"] < 1e-5  # the issue's aim; the paper reports 1e-4
-    assert "| index | anfis |" in capsys.readouterr().out

@@ -1,4 +1,4 @@
-"""Realistic conditions as scenario options: parsing, validation, presets, the perturbed plant."""
+"""Realistic conditions: the dataclasses, their validation as scenario options, the perturbed plant."""
 
 import math
 
@@ -15,41 +15,15 @@ from smarthand.models.conditions import (
     plant_finger,
 )
 from smarthand.models.presets import paper_index
-from smarthand.models.scenario import ScenarioError, default_scenario, load_scenario, scenario_from_dict
+from smarthand.models.scenario import ScenarioError
+from smarthand.models.scenario_files import default_scenario
+from smarthand.models.scenario_validation import scenario_from_dict
 
 
 def test_paper_scenario_has_ideal_conditions():
     c = default_scenario().conditions
     assert c.ideal
     assert c.actuator.torque_limit == math.inf and c.control.rate == 0.0 and not c.model.active
-
-
-def test_realistic_preset_sets_noise_limits_and_sampling():
-    c = load_scenario(None, preset="realistic").conditions
-    assert not c.ideal
-    assert (c.sensor.q_noise, c.actuator.torque_limit, c.control.rate, c.control.delay) == (1e-3, 0.015, 1000.0, 1e-3)
-    assert load_scenario(None, preset="realistic").gravity == 0.0
-
-
-def test_user_file_merges_over_preset(tmp_path):
-    path = tmp_path / "s.toml"
-    path.write_text("[conditions.actuator]\ntorque_limit = 0.05\n[simulation]\ngravity = 9.81\n")
-    sc = load_scenario(path, preset="realistic")
-    assert sc.conditions.actuator.torque_limit == 0.05  # the file wins
-    assert sc.conditions.control.rate == 1000.0  # the preset's other values stay
-    assert sc.gravity == 9.81
-
-
-def test_unknown_preset_is_refused():
-    with pytest.raises(ScenarioError, match=r"preset: must be one of \['paper', 'realistic'\], got 'real'"):
-        load_scenario(None, preset="real")
-
-
-def test_inf_limits_parse_from_toml(tmp_path):
-    path = tmp_path / "s.toml"
-    path.write_text("[conditions.actuator]\ntorque_limit = inf\nrate_limit = 2.5\n[conditions.control]\nrate = 500\n")
-    c = load_scenario(path).conditions
-    assert c.actuator.torque_limit == math.inf and c.actuator.rate_limit == 2.5 and c.control.period == 0.002
 
 
 @pytest.mark.parametrize(

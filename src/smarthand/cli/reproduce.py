@@ -1,0 +1,155 @@
+"""``smarthand reproduce``: the paper's study, written as figures 4-10, metrics (JSON, Markdown) and CSV runs."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+import smarthand
+from smarthand.analysis.study import StudyResult, run_study, weight_checks
+from smarthand.cli.arguments import scenario_from_args
+from smarthand.cli.output import atomic_directory, atomic_file, csv_text, json_text, provenance
+from smarthand.models.scenario import Scenario
+from smarthand.simulation.metrics import METRIC_NAMES
+
+__all__ = ["FIGURES", "cmd_reproduce", "metrics_table"]
+
+#: File of each run's figure (the paper's numbering); other runs get ``fig_<controller>_<finger>.png``.
+FIGURES = {
+    "pid/thumb": "fig5_pid_thumb.png",
+    "pid/index": "fig6_pid_index.png",
+    "lqr/thumb": "fig7_lqr_thumb.png",
+    "lqr/index": "fig8_lqr_index.png",
+    "anfis+lqr/thumb": "fig9_anfis_lqr_thumb.png",
+    "anfis+lqr/index": "fig10_anfis_lqr_index.png",
+}
+_LABELS = {"pid": "PID controller", "lqr": "finite-time LQR", "anfis+lqr": "hybrid ANFIS + finite-time LQR"}
+_METRIC_HEADERS = {
+    "overshoot_pct": "overshoot [%]",
+    "settling_time_s": "settling [s]",
+    "rms_error_rad": "RMS e [rad]",
+    "iae_rad_s": "IAE [rad s]",
+    "final_error_rad": "e(tf) [rad]",
+    "peak_torque_Nm": "peak |tau| [N m]",
+    "effort_N2m2s": "effort [N^2 m^2 s]",
+}
+
+
+def _file_stem(key: str) -> str:
+    """``"anfis+lqr/thumb"`` -> ``"anfis_lqr_thumb"``."""
+    return key.replace("/", "_").replace("+", "_")
+
+
+def _fmt(v: float) -> str:
+    if not np.isfinite(v):
+        return "not settled"
+    return f"{v:.4g}"
+
+
+def metrics_table(study: StudyResult) -> str:
+    """A Markdown table: one row per run and joint.
+
+    Parameters
+    ----------
+    study : StudyResult
+    """
+    head = "| run | joint | " + " | ".join(_METRIC_HEADERS[k] for k in METRIC_NAMES) + " |"
+    lines = [head, "|" + "---|" * (len(METRIC_NAMES) + 2)]
+    for key, m in study.metrics.items():
+        d = m.as_dict()
+        for j in range(len(d["rms_error_rad"])):
+            lines.append(f"| {key} | q{j + 1} | " + " | ".join(_fmt(d[k][j]) for k in METRIC_NAMES) + " |")
+    return "\n".join(lines)
+
+
+def _metrics_markdown(study: StudyResult, scenario: Scenario) -> str:
+    pid = study.checks["pid_closed_form"]
+    lines = [
+        f"# smarthand reproduce — metrics (smarthand {smarthand.__version__})",
+        "",
+        f"Horizon {scenario.t0:g}–{scenario.tf:g} s, outputs every {scenario.dt_out:g} s; e = q_d − q. "
+        "Definitions: see `smarthand.simulation.metrics`.",
+        "",
+        metrics_table(study),
+        "",
+        "PID closed-form check (perfect feedback linearization): poles "
+        + ", ".join(f"{a:.5g}{b:+.5g}j" for a, b in zip(pid["poles_real"], pid["poles_imag"]))
+        + f"; predicted overshoot {pid['overshoot_pct']:.4f} % for every joint.",
+        "",
+    ]
+    for key, d in study.checks["hybrid_vs_exact_ik"].items():
+        lines.append(
+            f"Hybrid run {key}: desired angles within {d['max_abs_q_des_difference_rad']:.2g} rad and "
+            f"actual angles within {d['max_abs_q_difference_rad']:.2g} rad of the exact-IK LQR run."
+        )
+    lines.append("")
+    if study.warnings:
+        lines += ["## Warnings", ""] + [f"- {w}" for w in study.warnings] + [""]
+    return "\n".join(lines)
+
+
+def cmd_reproduce(args: argparse.Namespace) -> int:
+    """Run the paper's study and write its figures, metrics and runs into ``--out``, whole or not at all.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        The parsed ``reproduce`` command line.
+
+    Returns
+    -------
+    int
+        The exit code, 0.
+    """
+    scenario = scenario_from_args(args)
+    # import here: Matplotlib is only needed for the figures
+    from smarthand.plotting.figures import plot_tracking, plot_workspace
+
+    out = Path(args.out)
+    _, warnings = weight_checks(scenario)
+    for w in warnings:
+        print(f"smarthand: warning: {w}", file=sys.stderr)
+    start = time.perf_counter()
+
+    def progress(key: str, res) -> None:
+        print(f"  ran {key:<12} ({res.nfev} dynamics evaluations, {time.perf_counter() - start:5.1f} s)", flush=True)
+
+    print(f"smarthand {smarthand.__version__}: reproducing the paper's study into {out}/")
+    with atomic_directory(out, force=args.force) as tmp:
+        study = run_study(
+            scenario, controllers=scenario.compare, ik=args.ik, engine=args.engine, dt=args.dt, progress=progress
+        )
+        (tmp / "runs").mkdir()
+        for key, res in study.runs.items():
+            atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
+        fingers = {name: s.finger for name, s in scenario.fingers.items()}
+        paths = {name: np.array([s.path.start, s.path.end]) for name, s in scenario.fingers.items()}
+        figs = {
+            "fig4_workspace.png": plot_workspace(
+                fingers, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
+            )
+        }
+        for key, res in study.runs.items():
+            ctrl, finger = key.split("/")
+            fname = FIGURES.get(key, f"fig_{_file_stem(key)}.png")
+            figs[fname] = plot_tracking(res, title=f"{_LABELS.get(ctrl, ctrl)}, {finger}")
+        for fname, fig in figs.items():
+            fig.savefig(tmp / fname, dpi=120)
+        payload = {
+            "runs": {k: m.as_dict() for k, m in study.metrics.items()},
+            "checks": study.checks,
+            "warnings": study.warnings,
+            **provenance(scenario, args),
+        }
+        atomic_file(tmp / "metrics.json", json_text(payload))
+        atomic_file(tmp / "metrics.md", _metrics_markdown(study, scenario))
+    print()
+    print(metrics_table(study))
+    print()
+    print(f"PID closed form: predicted overshoot {study.checks['pid_closed_form']['overshoot_pct']:.4f} % per joint")
+    print(f"wrote {out}/: " + ", ".join(sorted(figs)) + ", metrics.json, metrics.md, runs/*.csv")
+    return 0

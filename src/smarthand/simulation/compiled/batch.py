@@ -1,0 +1,369 @@
+r"""Many closed loops at once in the compiled engine, in parallel over the cores (`simulate_batch`)."""
+
+from __future__ import annotations
+
+import threading
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smarthand._validation import SmarthandError
+from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
+from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.models.conditions import Conditions
+from smarthand.models.finger import Finger
+from smarthand.models.scenario import Scenario
+from smarthand.simulation.compiled.kernel_module import kernels
+from smarthand.simulation.compiled.layout import Cond, condition_vector, kernel_conditions_active, plant_vector
+from smarthand.simulation.compiled.single import (
+    check_conditions,
+    check_sampling,
+    compiled_result,
+    failure_message,
+)
+from smarthand.simulation.compiled.tables import reference_table
+from smarthand.simulation.grid import StepGrid, check_positive, control_step, step_grid
+from smarthand.simulation.metrics import METRIC_NAMES, Metrics
+from smarthand.simulation.preparation import scenario_reference
+from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationResult
+
+__all__ = ["BatchResult", "BatchRun", "simulate_batch"]
+
+
+@dataclass(frozen=True)
+class BatchRun:
+    """One run of a batch.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    finger : str
+    controller : str
+        A key of `smarthand.control.CONTROLLERS` with a compiled form.
+    plant : Finger or ndarray of shape (4n + 1,), optional
+        The simulated plant if it differs from the controller's model (see `simulate_compiled`).
+    ik : str, optional
+        Inverse-kinematics method of the desired trajectory; default the finger's.
+    conditions : Conditions, optional
+        The run's conditions; default the scenario's.
+    """
+
+    scenario: Scenario
+    finger: str
+    controller: str
+    plant: Finger | NDArray[np.float64] | None = None
+    ik: str | None = None
+    conditions: Conditions | None = None
+
+    @property
+    def key(self) -> str:
+        """``"controller/finger"``."""
+        return f"{self.controller}/{self.finger}"
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Summary metrics of every run of a batch, in input order.
+
+    Attributes
+    ----------
+    values : ndarray, shape (R, 7, n_max)
+        The metrics of `smarthand.simulation.metrics` (order `METRIC_NAMES`) per
+        run and joint; NaN for joints a finger does not have and for failed runs.
+    n_joints : ndarray of int, shape (R,)
+    success : ndarray of bool, shape (R,)
+    messages : tuple of str
+        ``"ok"`` or the divergence message, per run.
+    keys : tuple of str
+        ``"controller/finger"`` per run.
+    trajectories : tuple of SimulationResult, optional
+        Per run (None for failed runs), only with ``keep_trajectories=True``.
+    elapsed_s : float
+        Wall time of the batch, preparation included [s].
+    """
+
+    values: NDArray[np.float64]
+    n_joints: NDArray[np.int64]
+    success: NDArray[np.bool_]
+    messages: tuple[str, ...]
+    keys: tuple[str, ...]
+    trajectories: tuple[SimulationResult | None, ...] | None
+    elapsed_s: float
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    def metric(self, name: str) -> NDArray[np.float64]:
+        """One metric for every run and joint, shape (R, n_max).
+
+        Parameters
+        ----------
+        name : str
+            One of `METRIC_NAMES`.
+        """
+        if name not in METRIC_NAMES:
+            raise SmarthandError(f"`name` must be one of {list(METRIC_NAMES)}, got {name!r}")
+        return self.values[:, METRIC_NAMES.index(name), :]
+
+    def metrics(self, i: int) -> Metrics:
+        """The `Metrics` of run `i`.
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+        """
+        n = int(self.n_joints[i])
+        return Metrics(**{k: tuple(float(v) for v in self.values[i, j, :n]) for j, k in enumerate(METRIC_NAMES)})
+
+
+def _as_run(item, i: int) -> BatchRun:
+    if isinstance(item, BatchRun):
+        return item
+    if isinstance(item, tuple) and 3 <= len(item) <= 4:
+        return BatchRun(*item)
+    raise SmarthandError(
+        f"`runs[{i}]` must be a BatchRun or a tuple (scenario, finger, controller[, plant]), got {type(item).__name__}"
+    )
+
+
+# One batch at a time per process: each is parallel over the cores already, and Numba's thread pool is not
+# for concurrent callers (e.g. a Dask worker with several threads). Nothing that runs under it takes another lock.
+_BATCH_LOCK = threading.Lock()
+
+
+def simulate_batch(
+    runs: Sequence[BatchRun | tuple],
+    *,
+    dt: float = 1e-3,
+    dt_out: float | None = None,
+    sampling: str = "stage",
+    keep_trajectories: bool = False,
+    max_torque: float = RUNAWAY_TORQUE,
+    workers: int | None = None,
+    memory_budget: int = 256 * 2**20,
+) -> BatchResult:
+    """Run many closed loops in parallel on all cores and return their summary metrics.
+
+    Runs are grouped by number of joints, horizon, output sampling, step and kernel (ideal or with
+    conditions); each group runs in one compiled parallel loop (Numba ``prange``, one run per iteration,
+    threads over the cores). References and LQR gain schedules are computed once per distinct finger
+    path and LQR weights and shared by the runs that use them. Metrics are computed inside the compiled
+    loop from the output samples, exactly as `smarthand.simulation.metrics.tracking_metrics` computes them;
+    trajectories are not kept unless asked. A run's result never depends on the other runs of its batch.
+
+    Parameters
+    ----------
+    runs : sequence of BatchRun or tuple
+        ``(scenario, finger, controller[, plant])`` tuples are accepted.
+    dt : float
+        Largest RK4 step [s], as in `simulate_compiled`.
+    dt_out : float, optional
+        Output sampling [s]; default each scenario's.
+    sampling : {"stage", "zoh"}
+        As in `simulate_compiled`.
+    keep_trajectories : bool
+        Also return a `SimulationResult` per run (memory grows with runs x samples).
+    max_torque : float
+        As in `simulate_compiled` [N m].
+    workers : int, optional
+        Number of threads; default all cores (Numba's default).
+    memory_budget : int
+        Bytes of precomputed tables (reference, gain schedules) held at once;
+        larger batches of distinct weights are processed in chunks.
+
+    Returns
+    -------
+    BatchResult
+        A diverged run is reported in ``success`` and ``messages``, not raised.
+
+    Examples
+    --------
+    >>> import smarthand as sh
+    >>> from smarthand.simulation import BatchRun, simulate_batch
+    >>> sc = sh.default_scenario()
+    >>> batch = simulate_batch([BatchRun(sc, f, c) for f in ("thumb", "index") for c in ("pid", "lqr")])
+    >>> batch.metric("overshoot_pct").shape    # 4 runs, up to 3 joints
+    (4, 3)
+    """
+    start = time.perf_counter()
+    import numba
+
+    zoh = check_sampling(sampling)
+    max_torque = check_positive(max_torque, "max_torque", "N m", allow_inf=True)
+    memory_budget = int(check_positive(memory_budget, "memory_budget", "bytes"))
+    items = [_as_run(r, i) for i, r in enumerate(runs)]
+    conds = []
+    for i, r in enumerate(items):
+        CONTROLLERS.lookup(r.controller)
+        if r.finger not in r.scenario.fingers:
+            raise SmarthandError(f"`runs[{i}].finger` must be one of {sorted(r.scenario.fingers)}, got {r.finger!r}")
+        conds.append(check_conditions(r.conditions, r.scenario, f"runs[{i}].conditions"))
+    R = len(items)
+    n_joints = np.array([r.scenario.fingers[r.finger].finger.n_joints for r in items], dtype=np.int64)
+    n_max = int(n_joints.max()) if R else 0
+    values = np.full((R, len(METRIC_NAMES), n_max), np.nan)
+    success = np.zeros(R, dtype=bool)
+    messages = ["ok"] * R
+    trajectories: list[SimulationResult | None] | None = [None] * R if keep_trajectories else None
+    groups: dict[tuple, list[int]] = {}
+    for i, r in enumerate(items):
+        sc = r.scenario
+        d_out = dt_out or sc.dt_out
+        step = control_step(dt, conds[i], d_out, zoh)
+        active = kernel_conditions_active(conds[i], zoh=zoh)
+        groups.setdefault((int(n_joints[i]), sc.t0, sc.tf, d_out, step, active), []).append(i)
+    previous_threads = numba.get_num_threads()
+    if workers is not None:
+        limit = numba.config.NUMBA_NUM_THREADS
+        if isinstance(workers, bool) or not isinstance(workers, int) or not 1 <= workers <= limit:
+            raise SmarthandError(f"`workers` must be an integer in [1, {limit}], got {workers!r}")
+        numba.set_num_threads(workers)
+    try:
+        with _BATCH_LOCK:
+            for (n, t0, tf, d_out, step, active), idx in groups.items():
+                grid = step_grid(t0, tf, dt=step, dt_out=d_out)
+                module = kernels(n, conditions=active)
+                for chunk in _chunks(items, idx, n, grid, memory_budget):
+                    batch = _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep_trajectories)
+                    for i, ok, message, traj in batch:
+                        success[i] = ok
+                        messages[i] = message
+                        values[i, :, :n] = traj[0] if ok else np.nan
+                        if trajectories is not None:
+                            trajectories[i] = traj[1]
+    finally:
+        if workers is not None:
+            numba.set_num_threads(previous_threads)
+    return BatchResult(
+        values=values,
+        n_joints=n_joints,
+        success=success,
+        messages=tuple(messages),
+        keys=tuple(r.key for r in items),
+        trajectories=None if trajectories is None else tuple(trajectories),
+        elapsed_s=time.perf_counter() - start,
+    )
+
+
+def _reference(run: BatchRun):
+    return scenario_reference(run.scenario, run.finger, ik=run.ik)
+
+
+def _gain_key(run: BatchRun) -> tuple:
+    """Runs with equal keys share one compiled outer loop (the LQR's by its weights and horizon)."""
+    sc = run.scenario
+    if run.controller == "lqr":
+        return ("lqr", sc.fingers[run.finger].finger.n_joints, sc.lqr[run.finger], sc.t0, sc.tf)
+    return ("other", run.controller, id(sc), run.finger)
+
+
+def _chunks(items: list[BatchRun], idx: list[int], n: int, grid: StepGrid, budget: int):
+    """Split `idx` into chunks whose distinct reference tables and gain schedules fit in `budget` bytes."""
+    S = len(grid.stage_times)
+    cost = {"ref": S * 3 * n * 8, "lqr": S * 2 * n * n * 8}
+    chunk: list[int] = []
+    seen: set = set()
+    used = 0
+    for i in idx:
+        keys = [("ref", id(_reference(items[i]))), _gain_key(items[i])]
+        extra = sum(cost.get(k[0], 0) for k in keys if k not in seen)
+        if chunk and used + extra > budget:
+            yield chunk
+            chunk, seen, used = [], set(), 0
+            extra = sum(cost.get(k[0], 0) for k in keys)
+        chunk.append(i)
+        seen.update(keys)
+        used += extra
+    if chunk:
+        yield chunk
+
+
+def _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep):
+    """Run one chunk in the parallel kernel; yields ``(i, ok, message, (metrics, trajectory))`` per run."""
+    ref_rows: dict[int, int] = {}
+    ref_list = []
+    gain_rows: dict[tuple, tuple] = {}
+    gain_list = []
+    offset = 0
+    m = len(chunk)
+    ref_idx = np.empty(m, dtype=np.int64)
+    K_off = np.empty(m, dtype=np.int64)
+    K_step = np.empty(m, dtype=np.int64)
+    y0s = np.zeros((m, 3 * n))
+    pps = np.empty((m, 4 * n + 1))
+    pms = np.empty((m, 4 * n + 1))
+    same = np.empty(m, dtype=np.bool_)
+    kis = np.zeros((m, n))
+    nzs = np.zeros(m, dtype=np.int64)
+    cvs = np.empty((m, len(Cond)))
+    for row, i in enumerate(chunk):
+        r = items[i]
+        sc = r.scenario
+        setup = sc.fingers[r.finger]
+        ref = _reference(r)
+        if id(ref) not in ref_rows:
+            ref_rows[id(ref)] = len(ref_list)
+            ref_list.append(reference_table(ref, grid.stage_times, n))
+        ref_idx[row] = ref_rows[id(ref)]
+        gk = _gain_key(r)
+        if gk not in gain_rows:
+            outer = compiled_outer_loop(r.controller, sc, r.finger, grid.stage_times)
+            gain_rows[gk] = (offset, outer)
+            gain_list.append(outer.K)
+            offset += len(outer.K)
+        K_off[row], outer = gain_rows[gk]
+        K_step[row] = 1 if len(outer.K) > 1 else 0
+        kis[row] = outer.K_I
+        nzs[row] = outer.n_internal
+        y0s[row, : 2 * n] = np.concatenate([setup.initial_q, setup.initial_dq])
+        pms[row] = dynamics_parameters(setup.finger, g=sc.gravity)
+        pps[row] = plant_vector(r.plant, setup.finger, sc.gravity, conds[i], f"runs[{i}].plant")
+        cvs[row] = condition_vector(conds[i], outer)
+        same[row] = bool(np.array_equal(pps[row], pms[row]))
+    ref_tab = np.ascontiguousarray(np.stack(ref_list))
+    K_tab = np.ascontiguousarray(np.concatenate(gain_list))
+    n_out = len(grid.t_out)
+    shape = (m, n_out, n) if keep else (1, 1, n)
+    q_all, dq_all, tau_all = (np.empty(shape) for _ in range(3))
+    metrics_out = np.empty((m, len(METRIC_NAMES), n))
+    fails = np.zeros((m, 4))
+    module.run_batch(
+        ts=grid.ts,
+        out_steps=grid.out_steps,
+        t_out=grid.t_out,
+        y0s=y0s,
+        pps=pps,
+        pms=pms,
+        same=same,
+        ref_tab=ref_tab,
+        ref_idx=ref_idx,
+        K_tab=K_tab,
+        K_off=K_off,
+        K_step=K_step,
+        kis=kis,
+        nzs=nzs,
+        max_torque=max_torque,
+        zoh=zoh,
+        conds=cvs,
+        keep=keep,
+        q_all=q_all,
+        dq_all=dq_all,
+        tau_all=tau_all,
+        metrics_out=metrics_out,
+        fails=fails,
+    )
+    sampling = "zoh" if zoh else "stage"
+    for row, i in enumerate(chunk):
+        if fails[row, 0] != 0:
+            yield i, False, failure_message(fails[row], max_torque), (None, None)
+            continue
+        traj = None
+        if keep:
+            r = items[i]
+            ref = ref_tab[ref_idx[row]]
+            traj = compiled_result(r.finger, r.controller, grid, ref, q_all[row], dq_all[row], tau_all[row], sampling)
+        yield i, True, "ok", (metrics_out[row], traj)

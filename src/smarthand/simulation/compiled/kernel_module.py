@@ -1,0 +1,54 @@
+"""The compiled kernel module of n-joint fingers: `kernels.py` with the generated dynamics bound in, cached on disk."""
+
+from __future__ import annotations
+
+import hashlib
+from functools import lru_cache
+from importlib import resources
+from types import ModuleType
+
+from smarthand._cache import CACHE_PREFIX, cached_module
+from smarthand.dynamics.codegen import CODEGEN_VERSION, compiled_dynamics
+
+__all__ = ["kernels"]
+
+
+def _kernel_source() -> str:
+    return resources.files("smarthand.simulation.compiled").joinpath("kernels.py").read_text(encoding="utf-8")
+
+
+@lru_cache(maxsize=32)
+def kernels(n: int, *, conditions: bool = True) -> ModuleType:
+    """The compiled kernel module of ``n``-joint fingers (generated dynamics bound in), from the cache.
+
+    Its functions are Numba dispatchers: ``run``, ``run_batch``, ``metrics``,
+    ``torque``, ``torque_loop`` (see ``kernels.py``).
+
+    Parameters
+    ----------
+    n : int
+        Number of joints.
+    conditions : bool
+        Compile the realistic conditions in (sampled control, noise, limits, disturbance). The ideal kernel
+        (``False``) has none of their code and runs the paper's continuous-time loop at full speed.
+    """
+    dyn = compiled_dynamics(n)
+    jit = 'njit(cache=True, error_model="numpy", _nrt=False, inline="always")'
+    binding = (
+        "\n\n# --- bound by smarthand.simulation.compiled.kernel_module: the generated dynamics of this n ---\n"
+        f"from {dyn.module_name} import mass_matrix_and_bias as _one, mass_matrix_and_bias_pair as _pair  # noqa\n\n"
+        f"mass_matrix_and_bias = {jit}(_one)  # noqa\n"
+        f"mass_matrix_and_bias_pair = {jit}(_pair)  # noqa\n"
+        f"N_JOINTS = {n}\n"
+        f"CONDITIONS = {bool(conditions)}\n"
+    )
+    body = _kernel_source() + binding
+    parts = {
+        "kind": "engine-kernels",
+        "n": n,
+        "dynamics_key": dyn.key,
+        "kernels_sha256": hashlib.sha256(body.encode("utf-8")).hexdigest(),
+        "codegen_version": CODEGEN_VERSION,
+    }
+    name = f"{CACHE_PREFIX}engine_n{n}" + ("" if conditions else "_ideal")
+    return cached_module(name, parts, lambda: body).module

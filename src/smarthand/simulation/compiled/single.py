@@ -1,0 +1,417 @@
+r"""One closed loop in the compiled engine: fixed-step RK4 in Numba (`simulate_compiled`).
+
+The adaptive SciPy route (`smarthand.simulation.simulate_scenario`) stays the
+accuracy reference; this engine runs the same closed loop — plant
+:math:`M(q)\ddot q + N(q, \dot q) = \tau`, feedback-linearized torque
+:math:`\tau = M(q)(\ddot q_d - u) + N(q, \dot q)`, outer loop ``u`` — with the
+classical four-stage Runge-Kutta method on a fixed grid, entirely in compiled
+code:
+
+* **Dynamics**: generated from the symbolic Lagrangian (`smarthand.dynamics.codegen`),
+  compiled once and cached on disk together with the loop kernels (`kernel_module`).
+* **Step**: ``dt`` (default 1 ms), shortened where needed so that every output
+  time is a step time (`smarthand.simulation.grid`).
+* **Controller**: the registered controller's compiled form
+  (`smarthand.control.compiled_outer_loop`), a linear outer loop
+  :math:`u = -K(t)[e; \dot e] - K_I z`, :math:`\dot z = e`, with :math:`K(t)`
+  tabulated at every stage time ``t_k, t_k + h/2, t_{k+1}`` (the LQR's from the
+  fast Riccati solver), as is the reference (`tables`), so the loop does no
+  inverse kinematics and no Riccati work.
+* **Controller sampling**: with ``sampling="stage"`` (default) the controller
+  is evaluated at every RK4 stage, at the stage's time and state: RK4 then
+  integrates the continuous-time closed loop to fourth order, which is what
+  the SciPy route integrates. With ``sampling="zoh"`` the torque is computed
+  once per step from the state at the step's start and held over the step (a
+  digital controller sampled every step, without computation delay; the PID
+  integral accumulates the sampled error). ZOH is a different closed loop:
+  it converges to the continuous one only to first order in ``dt``.
+* **Realistic conditions** (`smarthand.models.conditions`, the scenario's by
+  default): sampled-data control at ``conditions.control.rate`` with a delay
+  (the step is shortened to divide the control period and the output
+  sampling), sensor noise, torque and rate limits, a disturbance torque, and
+  a plant with model error. A run without any of them runs the ideal kernel,
+  compiled without their code.
+* **Divergence**: a non-finite ``q`` or ``dq`` or a torque beyond
+  ``max_torque`` stops the run; `simulate_compiled` raises
+  `SimulationDivergedError` naming the time and the quantity, as the SciPy
+  route does, and `simulate_batch` marks the run failed with that message.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from smarthand._validation import SmarthandError
+from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
+from smarthand.control.laws import CompiledOuterLoop
+from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.kinematics.reference import JointReference
+from smarthand.models.conditions import Conditions
+from smarthand.models.finger import Finger
+from smarthand.models.scenario import Scenario
+from smarthand.simulation.compiled.kernel_module import kernels
+from smarthand.simulation.compiled.layout import condition_vector, kernel_conditions_active, plant_vector
+from smarthand.simulation.compiled.tables import reference_table
+from smarthand.simulation.grid import StepGrid, check_positive, control_step, step_grid
+from smarthand.simulation.preparation import scenario_reference
+from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationDivergedError, SimulationResult, divergence_message
+
+__all__ = ["SAMPLING_MODES", "compiled_result", "simulate_compiled"]
+
+#: How the controller is sampled within a step (see the module docstring).
+SAMPLING_MODES = ("stage", "zoh")
+
+_FAILED = {1: ("q", "rad"), 2: ("dq", "rad/s"), 3: ("tau", "N m")}
+
+
+def failure_message(fail: NDArray[np.float64], max_torque: float) -> str:
+    """The divergence message of a kernel's failure record.
+
+    Parameters
+    ----------
+    fail : ndarray, shape (4,)
+        ``[code, t, joint, value]``: code 1 (``q`` non-finite), 2 (``dq`` non-finite) or 3 (``tau``
+        non-finite or beyond `max_torque`), the time [s], the joint index and the offending value.
+    max_torque : float
+        The run's divergence threshold on the commanded torque [N m], quoted in the message.
+
+    Returns
+    -------
+    str
+    """
+    code, t, j, value = int(fail[0]), float(fail[1]), int(fail[2]), float(fail[3])
+    name, unit = _FAILED[code]
+    return divergence_message(t, name, j, value, unit, max_torque)
+
+
+def check_sampling(sampling: str) -> bool:
+    """Whether `sampling` is zero-order hold; a `SmarthandError` unless it is one of `SAMPLING_MODES`.
+
+    Parameters
+    ----------
+    sampling : {"stage", "zoh"}
+        The controller sampling asked for.
+
+    Returns
+    -------
+    bool
+    """
+    if sampling not in SAMPLING_MODES:
+        raise SmarthandError(f"`sampling` must be one of {list(SAMPLING_MODES)}, got {sampling!r}")
+    return sampling == "zoh"
+
+
+def check_conditions(conditions: Conditions | None, scenario: Scenario, name: str) -> Conditions:
+    """`conditions`, or the scenario's when None; a `SmarthandError` if it is neither a `Conditions` nor None.
+
+    Parameters
+    ----------
+    conditions : Conditions or None
+    scenario : Scenario
+        Whose conditions stand in for None.
+    name : str
+        The argument's name, for errors.
+
+    Returns
+    -------
+    Conditions
+    """
+    if conditions is None:
+        return scenario.conditions
+    if not isinstance(conditions, Conditions):
+        raise SmarthandError(f"`{name}` must be a Conditions or None, got {type(conditions).__name__}")
+    return conditions
+
+
+def check_finger(scenario: Scenario, finger_name: str, name: str = "finger") -> None:
+    """A one-line error (`SmarthandError`) unless `finger_name` is a finger of `scenario`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    finger_name : str
+        The name to check against the keys of ``scenario.fingers``.
+    name : str
+        The argument's name, for errors.
+    """
+    if finger_name not in scenario.fingers:
+        raise SmarthandError(f"`{name}` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
+
+
+def compiled_result(
+    finger: str, controller: str, grid: StepGrid, ref: NDArray[np.float64], q, dq, tau, sampling: str
+) -> SimulationResult:
+    """The `SimulationResult` of a compiled run that reached tf; `ref` is its stage table (2N + 1, 3, n).
+
+    Parameters
+    ----------
+    finger, controller : str
+        Names.
+    grid : StepGrid
+    ref : ndarray, shape (2N + 1, 3, n)
+        The reference at the stage times.
+    q, dq, tau : ndarray, shape (m, n)
+        The recorded output samples [rad, rad/s, N m].
+    sampling : str
+        The controller sampling used.
+    """
+    out = 2 * grid.out_steps
+    N = grid.n_steps
+    return SimulationResult(
+        finger=finger,
+        controller=controller,
+        t=grid.t_out.copy(),
+        q_des=ref[out, 0].copy(),
+        dq_des=ref[out, 1].copy(),
+        q=q,
+        dq=dq,
+        tau=tau,
+        success=True,
+        message=f"RK4 reached tf in {N} steps of {grid.step:.6g} s",
+        nfev=4 * N + 1,
+        info={"engine": "compiled", "integrator": "rk4", "step_s": grid.step, "steps": N, "sampling": sampling},
+    )
+
+
+@dataclass(frozen=True)
+class PreparedRun:
+    """Everything the kernel needs for one run (also used by the benchmarks to time the loop alone).
+
+    Attributes
+    ----------
+    n : int
+    grid : StepGrid
+    ref : ndarray, shape (2N + 1, 3, n)
+        The reference at the stage times.
+    outer : CompiledOuterLoop
+    y0 : ndarray, shape (3n,)
+        Initial ``[q, dq, z]``.
+    pp, pm : ndarray, shape (4n + 1,)
+        Parameters of the plant and of the controller's model.
+    same : bool
+        Whether they are equal (one dynamics evaluation per stage).
+    zoh : bool
+    max_torque : float
+    cond : ndarray, shape (len(Cond),)
+    kernels : module
+        The kernel module (ideal, or with the conditions compiled in).
+    """
+
+    n: int
+    grid: StepGrid
+    ref: NDArray[np.float64]
+    outer: CompiledOuterLoop
+    y0: NDArray[np.float64]
+    pp: NDArray[np.float64]
+    pm: NDArray[np.float64]
+    same: bool
+    zoh: bool
+    max_torque: float
+    cond: NDArray[np.float64]
+    kernels: ModuleType
+
+    def run(self) -> tuple:
+        """``(code, q, dq, tau, e, fail)`` of the compiled run."""
+        m = len(self.grid.t_out)
+        q, dq, tau, e = (np.empty((m, self.n)) for _ in range(4))
+        fail = np.zeros(4)
+        code = self.kernels.run(
+            ts=self.grid.ts,
+            out_steps=self.grid.out_steps,
+            y0=self.y0,
+            pp=self.pp,
+            pm=self.pm,
+            same=self.same,
+            ref=self.ref,
+            K=self.outer.K,
+            kstep=1 if len(self.outer.K) > 1 else 0,
+            ki=self.outer.K_I,
+            nz=self.outer.n_internal,
+            max_torque=self.max_torque,
+            zoh=self.zoh,
+            cond=self.cond,
+            q_out=q,
+            dq_out=dq,
+            tau_out=tau,
+            e_out=e,
+            fail=fail,
+        )
+        return code, q, dq, tau, e, fail
+
+
+def prepare_run(
+    scenario: Scenario,
+    finger_name: str,
+    controller_name: str,
+    *,
+    dt: float,
+    reference: JointReference | None,
+    ik: str | None,
+    dt_out: float | None,
+    sampling: str,
+    plant: Finger | ArrayLike | None,
+    plant_gravity: float | None,
+    max_torque: float,
+    conditions: Conditions | None,
+) -> PreparedRun:
+    """Validate the arguments of `simulate_compiled` and build its `PreparedRun`.
+
+    The parameters are those of `simulate_compiled`, all given (none has a default here).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    finger_name : str
+        A key of ``scenario.fingers``.
+    controller_name : str
+        A key of `smarthand.control.CONTROLLERS` with a compiled form.
+    dt : float
+        Largest RK4 step [s].
+    reference : JointReference or None
+        An already built reference; None: built from the scenario.
+    ik : str or None
+        Inverse-kinematics method of the desired trajectory; None: the finger's ``ik``.
+    dt_out : float or None
+        Output sampling [s]; None: ``scenario.dt_out``.
+    sampling : {"stage", "zoh"}
+        Controller sampling.
+    plant : Finger or array_like of shape (4n + 1,) or None
+        The simulated plant; None: the scenario's finger under ``conditions.model`` error.
+    plant_gravity : float or None
+        Gravity of a `Finger` plant [m/s^2]; None: the scenario's.
+    max_torque : float
+        A commanded torque of larger magnitude [N m] is treated as divergence.
+    conditions : Conditions or None
+        Realistic conditions; None: the scenario's.
+
+    Returns
+    -------
+    PreparedRun
+    """
+    CONTROLLERS.lookup(controller_name)
+    zoh = check_sampling(sampling)
+    check_finger(scenario, finger_name)
+    max_torque = check_positive(max_torque, "max_torque", "N m", allow_inf=True)
+    cond = check_conditions(conditions, scenario, "conditions")
+    setup = scenario.fingers[finger_name]
+    n = setup.finger.n_joints
+    d_out = dt_out or scenario.dt_out
+    grid = step_grid(scenario.t0, scenario.tf, dt=control_step(dt, cond, d_out, zoh), dt_out=d_out)
+    outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
+    ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
+    table = reference_table(ref, grid.stage_times, n)
+    pm = dynamics_parameters(setup.finger, g=scenario.gravity)
+    g_plant = scenario.gravity if plant_gravity is None else float(plant_gravity)
+    pp = plant_vector(plant, setup.finger, g_plant, cond, "plant")
+    y0 = np.concatenate([setup.initial_q, setup.initial_dq, np.zeros(n)])
+    return PreparedRun(
+        n=n,
+        grid=grid,
+        ref=table,
+        outer=outer,
+        y0=y0,
+        pp=pp,
+        pm=pm,
+        same=bool(np.array_equal(pp, pm)),
+        zoh=zoh,
+        max_torque=max_torque,
+        cond=condition_vector(cond, outer),
+        kernels=kernels(n, conditions=kernel_conditions_active(cond, zoh=zoh)),
+    )
+
+
+def simulate_compiled(
+    scenario: Scenario,
+    finger_name: str,
+    controller_name: str,
+    *,
+    dt: float = 1e-3,
+    reference: JointReference | None = None,
+    ik: str | None = None,
+    dt_out: float | None = None,
+    sampling: str = "stage",
+    plant: Finger | ArrayLike | None = None,
+    plant_gravity: float | None = None,
+    max_torque: float = RUNAWAY_TORQUE,
+    conditions: Conditions | None = None,
+) -> SimulationResult:
+    """Run one finger of `scenario` under a registered controller with the compiled fixed-step RK4 engine.
+
+    Same inputs and result as `smarthand.simulation.simulate_scenario` (same
+    output grid), computed by the compiled loop described in the module docstring.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    finger_name : str
+        A key of ``scenario.fingers``.
+    controller_name : str
+        A key of `smarthand.control.CONTROLLERS` with a compiled form (all the built-in ones).
+    dt : float
+        Largest RK4 step [s]; default 1 ms.
+    reference : JointReference, optional
+        Reuse an already built reference.
+    ik : str, optional
+        Inverse-kinematics method of the desired trajectory; default the finger's ``ik``.
+    dt_out : float, optional
+        Output sampling [s]; default ``scenario.dt_out``.
+    sampling : {"stage", "zoh"}
+        Controller evaluated at every RK4 stage (continuous-time law), or once per step and held (the
+        PID integral then accumulates the sampled error). A control rate (``conditions.control``) sets
+        its own sampling and cannot be combined with "zoh".
+    plant : Finger or array_like of shape (4n + 1,), optional
+        The simulated plant when it differs from the controller's model (model
+        uncertainty): a `Finger`, or its parameters ``L_1..L_n, m, I, r, g``.
+        Default: the scenario's finger (under ``conditions.model`` error, if any).
+    plant_gravity : float, optional
+        Gravity of a `Finger` plant [m/s^2]; default the scenario's.
+    max_torque : float
+        A commanded torque of larger magnitude [N m] is treated as divergence.
+    conditions : Conditions, optional
+        Realistic conditions (`smarthand.models.conditions`); default the scenario's. With
+        sampled-data control the step is shortened to divide the control period; samples and
+        delays are rounded up to step times.
+
+    Returns
+    -------
+    SimulationResult
+        ``tau`` is the actuator's torque (after limits, before the disturbance). ``nfev`` counts
+        dynamics evaluations (4 per step, plus one at ``tf``); ``info`` records the engine, step,
+        number of steps and sampling.
+
+    Raises
+    ------
+    SimulationDivergedError
+        If ``q`` or ``dq`` becomes non-finite or the torque exceeds `max_torque`,
+        naming the time and the quantity.
+
+    Examples
+    --------
+    >>> import smarthand as sh
+    >>> from smarthand.simulation import simulate_compiled
+    >>> run = simulate_compiled(sh.default_scenario(), "index", "lqr")
+    >>> run.q.shape                     # 20 s every 10 ms, three joints
+    (2001, 3)
+    """
+    prep = prepare_run(
+        scenario,
+        finger_name,
+        controller_name,
+        dt=dt,
+        reference=reference,
+        ik=ik,
+        dt_out=dt_out,
+        sampling=sampling,
+        plant=plant,
+        plant_gravity=plant_gravity,
+        max_torque=max_torque,
+        conditions=conditions,
+    )
+    code, q, dq, tau, _e, fail = prep.run()
+    if code != 0:
+        raise SimulationDivergedError(failure_message(fail, prep.max_torque))
+    return compiled_result(finger_name, controller_name, prep.grid, prep.ref, q, dq, tau, sampling)

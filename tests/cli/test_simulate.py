@@ -1,0 +1,49 @@
+"""``smarthand simulate``: the CSV time series and the record beside it."""
+
+import json
+
+import numpy as np
+
+from smarthand.cli.main import main
+
+
+def test_simulate_csv(tmp_path, capsys):
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[simulation]\ntf = 2.0\n")
+    out = tmp_path / "run.csv"
+    assert (
+        main(
+            [
+                "simulate",
+                "--finger",
+                "index",
+                "--controller",
+                "lqr",
+                "--config",
+                str(cfg),
+                "--dt-out",
+                "0.1",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    header, *rows = out.read_text().splitlines()
+    cols = header.split(",")
+    assert cols == ["t"] + [f"{k}_{j}" for k in ("q_des", "q", "dq", "e", "tau") for j in (1, 2, 3)]
+    data = np.array([[float(v) for v in r.split(",")] for r in rows])
+    np.testing.assert_allclose(data[:, 0], np.arange(21) * 0.1, atol=1e-12)
+    np.testing.assert_array_equal(data[:, 10:13], data[:, 1:4] - data[:, 4:7])  # e = q_des - q, bit for bit
+    meta = json.loads((tmp_path / "run.csv.json").read_text())  # what produced it, beside it
+    assert meta["success"] and meta["smarthand_version"] and meta["scenario"]["simulation"]["tf"] == 2.0
+    assert meta["arguments"]["controller"] == "lqr" and set(meta["dependencies"]) >= {"numpy", "scipy"}
+    assert len(meta["metrics"]["rms_error_rad"]) == 3
+
+
+def test_simulate_bad_dt_out(tmp_path, capsys):
+    code = main(
+        ["simulate", "--finger", "thumb", "--controller", "pid", "--dt-out", "-1", "--out", str(tmp_path / "x.csv")]
+    )
+    assert code == 2
+    assert "--dt-out must be in (0, 20] s, got -1.0" in capsys.readouterr().err
