@@ -41,6 +41,7 @@ __all__ = [
     "cached_module",
     "clear_cache",
     "on_clear",
+    "source_module",
 ]
 
 #: File-name prefix of everything smarthand writes into the cache directory.
@@ -234,6 +235,25 @@ def cached_module(prefix: str, parts: dict[str, object], make_body: Callable[[],
                 path = fallback / f"{name}.py"
                 _atomic_write(path, _wrap(make_body(), key, parts))
         return CachedModule(module=_import_file(name, path), path=path, key=key, from_cache=hit)
+
+
+def source_module(name: str, body: str, **parts: object) -> ModuleType:
+    """The module of Python source `body` (e.g. Numba kernels) from the cache, named by a hash of its text.
+
+    Parameters
+    ----------
+    name : str
+        What follows `CACHE_PREFIX` in the module's name, an identifier (e.g. ``"riccati"``).
+    body : str
+        The module's text; it is written on the first call in a fresh cache only.
+    **parts
+        Anything else the compiled code depends on, hashed into the name with the text's SHA-256 and the
+        Numba version (e.g. the number of joints).
+    """
+    import numba
+
+    key = {"sha256": _sha256(body), "numba": numba.__version__, **parts}
+    return cached_module(f"{CACHE_PREFIX}{name}", key, lambda: body).module
 
 
 def _machine_code_dirs(directory: Path) -> list[Path]:

@@ -10,13 +10,12 @@ directory. It also runs as plain Python (slowly).
 A foundation module: it imports no stage of the package.
 """
 
-import hashlib
 import inspect
 from functools import lru_cache
 
 import numpy as np
 
-from smarthand._cache import CACHE_PREFIX, cached_module
+from smarthand._cache import source_module
 
 __all__ = ["compiled_hermite", "quintic_hermite"]
 
@@ -27,8 +26,8 @@ def quintic_hermite(t_nodes, V, dV, ddV, times, out):
     On each interval ``[t_k, t_{k+1}]`` of length ``h`` the quintic matching the
     node values ``V``, ``dV`` and ``ddV`` at both ends is converted once to
     monomial coefficients in ``u = (t - t_k) / h``, then evaluated by Horner's
-    rule at the times inside it. Outside the nodes the interpolant rests at its
-    end values (derivatives zero).
+    rule at the times inside it; at a node it is the node's own values, exactly.
+    Outside the nodes the interpolant rests at its end values (derivatives zero).
 
     Parameters
     ----------
@@ -68,10 +67,17 @@ def quintic_hermite(t_nodes, V, dV, ddV, times, out):
                 c[5, a] = 6.0 * (qb - qa) - 3.0 * (va + vb) - 0.5 * (aa - ab)
             built = k
         u = (t - t_nodes[k]) / h
+        node = k if u == 0.0 else (k + 1 if u == 1.0 else -1)  # at a node: its own values, exactly
         for a in range(w):
-            out[i, 0, a] = c[0, a] + u * (c[1, a] + u * (c[2, a] + u * (c[3, a] + u * (c[4, a] + u * c[5, a]))))
+            if node >= 0:
+                out[i, 0, a] = V[node, a]
+            else:
+                out[i, 0, a] = c[0, a] + u * (c[1, a] + u * (c[2, a] + u * (c[3, a] + u * (c[4, a] + u * c[5, a]))))
             if derivatives:
-                if inside:
+                if inside and node >= 0:
+                    out[i, 1, a] = dV[node, a]
+                    out[i, 2, a] = ddV[node, a]
+                elif inside:
                     d1 = c[1, a] + u * (2.0 * c[2, a] + u * (3.0 * c[3, a] + u * (4.0 * c[4, a] + u * 5.0 * c[5, a])))
                     d2 = 2.0 * c[2, a] + u * (6.0 * c[3, a] + u * (12.0 * c[4, a] + u * 20.0 * c[5, a]))
                     out[i, 1, a] = d1 / h
@@ -84,12 +90,9 @@ def quintic_hermite(t_nodes, V, dV, ddV, times, out):
 @lru_cache(maxsize=1)
 def compiled_hermite():
     """`quintic_hermite` compiled by Numba, from the on-disk cache (the first call in a fresh cache compiles it)."""
-    import numba
-
     body = (
         "import numpy as np\nfrom numba import njit\n\n\n"
         + inspect.getsource(quintic_hermite)
         + '\n\nquintic_hermite = njit(cache=True, error_model="numpy")(quintic_hermite)\n'
     )
-    parts = {"kind": "hermite", "sha256": hashlib.sha256(body.encode("utf-8")).hexdigest(), "numba": numba.__version__}
-    return cached_module(f"{CACHE_PREFIX}hermite", parts, lambda: body).module.quintic_hermite
+    return source_module("hermite", body).quintic_hermite

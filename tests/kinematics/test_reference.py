@@ -188,3 +188,59 @@ def test_a_grid_of_fewer_than_two_nodes_is_refused(grid):
     path = cubic_trajectory(0.0, (0.035, 0.06), (0, 0), 1.0, (0.0495, 0.06), (0, 0))
     with pytest.raises(SmarthandError, match=rf"`grid` must be an integer >= 2 \(nodes over \[t0, tf\]\), got {grid}"):
         joint_reference(paper_thumb(), path, method="analytic", grid=grid)
+
+
+@pytest.mark.parametrize(
+    ("finger", "ik"), [("thumb", "analytic"), ("thumb", "newton"), ("index", "newton"), ("index", "anfis")]
+)
+def test_path_solve_equals_node_by_node_ik_and_the_interpolant_equals_scipy_bpoly(paper, finger, ik):
+    # Oracles: inverse kinematics solved node by node, each node seeded by the previous solution (what the
+    # reference did before solving the path in one compiled call), and SciPy's BPoly.from_derivatives as an
+    # independent quintic Hermite on those nodes. Tolerances: the nodes and q to 1e-13 rad; the derivatives
+    # differ by BPoly's own round-off (Bernstein coefficients), 1e-12 rad/s and 1e-9 of max |ddq|.
+    from scipy.interpolate import BPoly
+
+    from smarthand.kinematics.differential import joint_accelerations, joint_velocities
+    from smarthand.simulation import scenario_reference
+
+    ref = scenario_reference(paper, finger, ik=ik)
+    p, v, a = ref.path.evaluate(ref.t_nodes)
+    q, prev = [], None
+    for i in range(len(p)):
+        r = ref.solver.solve(p[i : i + 1], initial=prev)
+        q.append(r.q[0])
+        prev = r.q
+    q = np.array(q)
+    np.testing.assert_allclose(ref.q_nodes, q, rtol=0, atol=1e-13)
+    dq = joint_velocities(ref.finger, q, v)
+    ddq = joint_accelerations(ref.finger, q, dq, a)
+    poly = BPoly.from_derivatives(ref.t_nodes, np.stack([q, dq, ddq], axis=1), orders=5)
+    t = np.random.default_rng(0).uniform(paper.t0 - 1, paper.tf + 1, 4001)  # unsorted, outside the span too
+    tc = np.clip(t, paper.t0, paper.tf)
+    inside = ((t >= paper.t0) & (t <= paper.tf))[:, None]
+    got = ref(t)
+    np.testing.assert_allclose(got[0], poly(tc), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(got[1], poly(tc, 1) * inside, rtol=0, atol=1e-12)
+    expect = poly(tc, 2) * inside
+    np.testing.assert_allclose(got[2], expect, rtol=0, atol=1e-9 * np.abs(expect).max())
+    assert got[0].shape == (len(t), ref.finger.n_joints)
+    assert ref(5.0)[0].shape == (ref.finger.n_joints,)  # a scalar time gives one row
+
+
+def test_a_solver_without_solve_path_is_followed_node_by_node(paper):
+    from smarthand.kinematics.ik.newton import NewtonIK
+    from smarthand.kinematics.reference import solve_path
+
+    class NodeByNode:  # a user's method: only `solve`
+        def __init__(self, finger):
+            self.inner = NewtonIK(finger)
+
+        def solve(self, targets, *, initial=None):
+            return self.inner.solve(targets, initial=initial)
+
+    finger = paper.fingers["index"].finger
+    ref = joint_reference(finger, cubic_trajectory(0.0, (0.065, 0.08), (0, 0), 20.0, (0.01, 0.06), (0, 0)))
+    p = ref.path.evaluate(ref.t_nodes)[0]
+    r = solve_path(NodeByNode(finger), p)
+    assert r.success and len(r.q) == len(p)
+    np.testing.assert_allclose(r.q, ref.q_nodes, rtol=0, atol=1e-13)

@@ -177,3 +177,15 @@ def test_tf_equal_to_t0_is_refused():
 def test_time_matrix_singular_in_floating_point():
     with pytest.raises(SmarthandError, match=r"the time matrix T of eq\. 5 is singular in floating point"):
         cubic_coefficients(1e110, [0.0], [0.0], 2e110, [1.0], [0.0])  # t0**3 overflows
+
+
+def test_boundary_conditions_are_met_exactly_at_the_ends():
+    # eq. 4 holds to round-off in the coefficients; at t0 and tf themselves the path gives P exactly, so that a
+    # finger asked to be at rest has a velocity of exactly 0 there (not 1e-19 m/s)
+    path = cubic_trajectory(0.0, (0.035, 0.06), (0.0, 0.0), 20.0, (0.0495, 0.06), (0.0, 0.0))
+    p, v, _ = path.evaluate(np.array([0.0, 20.0]))
+    np.testing.assert_array_equal(p, [[0.035, 0.06], [0.0495, 0.06]])
+    np.testing.assert_array_equal(v, 0.0)
+    p_mid, v_mid, _ = path.evaluate(np.array([1e-9, 20.0 - 1e-9]))
+    np.testing.assert_allclose(p_mid, p, atol=1e-12)
+    np.testing.assert_allclose(v_mid, v, atol=1e-12)

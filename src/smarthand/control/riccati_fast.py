@@ -33,7 +33,6 @@ simulation engine gets its gains.
 
 from __future__ import annotations
 
-import hashlib
 import math
 from dataclasses import dataclass
 from functools import cached_property, lru_cache
@@ -43,7 +42,7 @@ from types import ModuleType
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smarthand._cache import CACHE_PREFIX, cached_module
+from smarthand._cache import source_module
 from smarthand._hermite import compiled_hermite
 from smarthand._validation import SmarthandError
 from smarthand.control.riccati import check_riccati_problem
@@ -62,10 +61,6 @@ _KERNEL_NAMES = ("_matmul", "_copy2", "_grow3", "_step_map", "_derivatives", "_s
 @lru_cache(maxsize=1)
 def _kernels() -> ModuleType:
     """The compiled kernels of `riccati_kernels.py`, from the on-disk cache."""
-    try:
-        import numba
-    except ImportError:  # pragma: no cover - numba is a core dependency
-        raise ImportError("the fast Riccati solver needs Numba: pip install 'numba>=0.59'") from None
     text = resources.files("smarthand.control").joinpath("riccati_kernels.py").read_text(encoding="utf-8")
     binding = (
         "\n\n# --- bound by smarthand.control.riccati_fast: every kernel compiled, its machine code cached here ---\n"
@@ -74,9 +69,7 @@ def _kernels() -> ModuleType:
         '    globals()[_name] = _njit(cache=True, error_model="numpy")(globals()[_name])\n'
     )
     body = text + binding
-    parts = {"kind": "riccati-kernels", "sha256": hashlib.sha256(body.encode("utf-8")).hexdigest(),
-             "numba": numba.__version__}  # fmt: skip
-    return cached_module(f"{CACHE_PREFIX}riccati", parts, lambda: body).module
+    return source_module("riccati", body)
 
 
 # --- the public solver ---------------------------------------------------------------

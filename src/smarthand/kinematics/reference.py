@@ -1,12 +1,13 @@
 r"""Desired joint trajectory from a fingertip trajectory (eqs. 10-19).
 
 Positions come from inverse kinematics, rates from the Jacobian (eqs. 14-15).
-An iterative method is followed continuously along the path: it is solved on
-a fine grid, each point seeded by the previous one, and at any other time it
-nodes carry ``q``, ``dq`` and ``ddq`` from eqs. 14-15, and between nodes the
-reference is their quintic Hermite interpolant, so ``dq_d`` and ``ddq_d`` are
-the exact time derivatives of ``q_d`` and a simulator pays no inverse
-kinematics per step. With the default 401 nodes over the paper's 20 s motion
+Inverse kinematics is solved on a grid of nodes along the path in one call
+(`IKSolver.solve_path`: an iterative method follows the path continuously,
+each node seeded by the previous one, in compiled code for Newton's method).
+The nodes carry ``q``, ``dq`` and ``ddq`` from eqs. 14-15, and between nodes
+the reference is their quintic Hermite interpolant (`smarthand._hermite`,
+compiled), so ``dq_d`` and ``ddq_d`` are the exact time derivatives of
+``q_d`` and a simulator pays no inverse kinematics per step. With the default 401 nodes over the paper's 20 s motion
 the interpolant is within 1e-14 rad (q), 1e-13 rad/s and 1e-11 rad/s^2 of
 inverse kinematics solved at the same instant (see `JointReference.exact`
 and its test).
@@ -19,15 +20,15 @@ from functools import cached_property
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.interpolate import BPoly
 
+from smarthand._hermite import compiled_hermite
 from smarthand._validation import SmarthandError
 from smarthand.kinematics.differential import joint_accelerations, joint_velocities
-from smarthand.kinematics.ik.base import IKSolver, make_ik_solver
+from smarthand.kinematics.ik.base import IKResult, IKSolver, concatenate_results, make_ik_solver
 from smarthand.models.finger import Finger
 from smarthand.trajectory.cubic import CubicTrajectory
 
-__all__ = ["JointReference", "joint_reference", "PathOutsideWorkspaceError"]
+__all__ = ["JointReference", "PathOutsideWorkspaceError", "joint_reference", "solve_path"]
 
 
 class PathOutsideWorkspaceError(SmarthandError):
@@ -53,6 +54,8 @@ class JointReference:
         Node times [s].
     q_nodes : ndarray, shape (m, n)
         Inverse-kinematics solutions at the nodes [rad].
+    dq_nodes, ddq_nodes : ndarray, shape (m, n)
+        Joint rates [rad/s] and accelerations [rad/s^2] at the nodes (eqs. 14-15).
     """
 
     finger: Finger
@@ -60,23 +63,29 @@ class JointReference:
     solver: IKSolver
     t_nodes: NDArray[np.float64]
     q_nodes: NDArray[np.float64]
-    _poly: BPoly
+    dq_nodes: NDArray[np.float64]
+    ddq_nodes: NDArray[np.float64]
 
     def __call__(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         t = np.asarray(t, dtype=float)
-        tc = np.clip(t, self.path.t0, self.path.tf)
-        inside = ((t >= self.path.t0) & (t <= self.path.tf))[..., None]
-        q = self._poly(tc)
-        return q, self._poly(tc, 1) * inside, self._poly(tc, 2) * inside
+        flat = t.ravel()
+        order = np.argsort(flat, kind="stable")
+        out = np.empty((flat.size, 3, self.q_nodes.shape[1]))
+        compiled_hermite()(*self.node_values, np.ascontiguousarray(flat[order]), out)
+        res = np.empty_like(out)
+        res[order] = out
+        shape = t.shape + (self.q_nodes.shape[1],)
+        return res[:, 0].reshape(shape), res[:, 1].reshape(shape), res[:, 2].reshape(shape)
 
     @cached_property
     def node_values(self) -> tuple[NDArray[np.float64], ...]:
-        """Node times and the interpolant's ``q_d, dq_d, ddq_d`` there, each C-contiguous, shapes (m,), (m, n).
+        """Node times and ``q_d, dq_d, ddq_d`` there, each C-contiguous, shapes (m,), (m, n).
 
-        What a compiled evaluator of the same quintic Hermite interpolant needs (`smarthand._hermite`).
+        What the compiled quintic Hermite interpolant (`smarthand._hermite`) evaluates.
         """
-        tn = np.ascontiguousarray(self.t_nodes, dtype=float)
-        return (tn, *(np.ascontiguousarray(a, dtype=float) for a in self(tn)))
+        return tuple(
+            np.ascontiguousarray(a, dtype=float) for a in (self.t_nodes, self.q_nodes, self.dq_nodes, self.ddq_nodes)
+        )
 
     def exact(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """The reference from inverse kinematics solved at `t` itself (no interpolation).
@@ -96,7 +105,7 @@ class JointReference:
         """
         t = np.atleast_1d(np.asarray(t, dtype=float))
         p, v, a = self.path.evaluate(t)
-        q = self.solver.solve(p, initial=self._poly(np.clip(t, self.path.t0, self.path.tf))).q
+        q = self.solver.solve(p, initial=self(t)[0]).q
         dq = joint_velocities(self.finger, q, v)
         return q, dq, joint_accelerations(self.finger, q, dq, a)
 
@@ -128,16 +137,46 @@ def joint_reference(
     solver = make_ik_solver(method, finger) if solver is None else solver
     t = np.linspace(path.t0, path.tf, grid)
     p, v, a = path.evaluate(t)
-    q = np.empty((grid, finger.n_joints))
-    for i in range(grid):
-        r = solver.solve(p[i : i + 1], initial=None if i == 0 else q[i - 1 : i])
-        if not r.reachable[0]:
-            raise PathOutsideWorkspaceError(
-                f"the fingertip path of finger {finger.name!r} leaves the joint-limited workspace at "
-                f"t = {t[i]:.4g} s, p = {np.round(p[i], 6).tolist()} m"
-            )
-        q[i] = r.q[0]
+    r = solve_path(solver, p)
+    bad = np.flatnonzero(~r.reachable)
+    if len(bad):
+        i = bad[0]
+        raise PathOutsideWorkspaceError(
+            f"the fingertip path of finger {finger.name!r} leaves the joint-limited workspace at "
+            f"t = {t[i]:.4g} s, p = {np.round(p[i], 6).tolist()} m"
+        )
+    q = r.q
     dq = joint_velocities(finger, q, v)
     ddq = joint_accelerations(finger, q, dq, a)
-    poly = BPoly.from_derivatives(t, np.stack([q, dq, ddq], axis=1), orders=5)
-    return JointReference(finger=finger, path=path, solver=solver, t_nodes=t, q_nodes=q, _poly=poly)
+    return JointReference(finger=finger, path=path, solver=solver, t_nodes=t, q_nodes=q, dq_nodes=dq, ddq_nodes=ddq)
+
+
+def solve_path(solver: IKSolver, targets: NDArray[np.float64]) -> IKResult:
+    """Inverse kinematics along a path of fingertip targets, each continuing from the one before.
+
+    A solver that has ``solve_path`` (every built-in method) solves the whole path in one call; any other
+    solves node by node, each seeded by the previous solution.
+
+    Parameters
+    ----------
+    solver : IKSolver
+    targets : ndarray, shape (m, 2)
+        Fingertip positions along the path [m].
+
+    Returns
+    -------
+    IKResult
+        One result for the whole path; targets past the first unreachable one may be left unsolved.
+    """
+    path_solve = getattr(solver, "solve_path", None)
+    if path_solve is not None:
+        return path_solve(targets)
+    q = None
+    results = []
+    for i in range(len(targets)):
+        r = solver.solve(targets[i : i + 1], initial=q)
+        results.append(r)
+        if not r.reachable[0]:
+            break
+        q = r.q
+    return concatenate_results(results)

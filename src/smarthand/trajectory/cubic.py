@@ -80,11 +80,16 @@ class CubicTrajectory:
         :math:`A_0 \dots A_3`.
     t0, tf : float
         Time span [s]; outside it the trajectory holds its end points at rest.
+    boundary : ndarray, shape (4, d), optional
+        The boundary conditions :math:`P = [p_0, v_0, p_f, v_f]` (eq. 7) [m, m/s]: at ``t0`` and ``tf``
+        themselves `evaluate` returns these exactly (the polynomial meets them only to round-off, e.g. a
+        velocity of 1e-19 m/s where the finger is to be at rest).
     """
 
     coefficients: NDArray[np.float64]
     t0: float
     tf: float
+    boundary: NDArray[np.float64] | None = None
 
     def evaluate(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         """Position, velocity and acceleration at times `t` (eqs. 1-3).
@@ -108,6 +113,10 @@ class CubicTrajectory:
         p = A0 + tc * (A1 + tc * (A2 + tc * A3))
         v = (A1 + tc * (2 * A2 + 3 * A3 * tc)) * inside
         a = (2 * A2 + 6 * A3 * tc) * inside
+        if self.boundary is not None:
+            for where, (pb, vb) in ((t == self.t0, self.boundary[:2]), (t == self.tf, self.boundary[2:])):
+                p = np.where(where[..., None], pb, p)
+                v = np.where(where[..., None], vb, v)
         return p, v, a
 
 
@@ -129,4 +138,6 @@ def cubic_trajectory(
     CubicTrajectory
     """
     t0, tf = _span(t0, tf)
-    return CubicTrajectory(cubic_coefficients(0.0, p0, v0, float(tf) - float(t0), pf, vf), float(t0), float(tf))
+    A = cubic_coefficients(0.0, p0, v0, float(tf) - float(t0), pf, vf)
+    boundary = np.array([np.broadcast_to(np.asarray(x, dtype=float), A.shape[1:]) for x in (p0, v0, pf, vf)])
+    return CubicTrajectory(A, float(t0), float(tf), boundary)

@@ -6,7 +6,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
-from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.kinematics.ik.base import (
+    LIMIT_SLACK,
+    POSITION_TOLERANCE,
+    IKResult,
+    PathIndependent,
+    make_result,
+    register_ik_method,
+)
 from smarthand.models.finger import Finger
 
 __all__ = ["AnalyticIK", "two_link_elbow_up"]
@@ -43,7 +50,7 @@ def two_link_elbow_up(finger: Finger, targets: NDArray[np.float64]) -> NDArray[n
 
 
 @register_ik_method("analytic")
-class AnalyticIK:
+class AnalyticIK(PathIndependent):
     """The thumb's closed form: a two-link finger without coupling only.
 
     Parameters

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError, as_array
 from smarthand.kinematics.forward import forward_kinematics
-from smarthand.kinematics.ik.base import IKResult, make_result, register_ik_method
+from smarthand.kinematics.ik.base import IKResult, PathIndependent, make_result, register_ik_method
 from smarthand.learning import ANFISRegressor
 from smarthand.learning.anfis_format import PathLike, read_archive, write_archive
 from smarthand.models.finger import Finger
@@ -99,7 +99,7 @@ class TrainingReport:
 
 
 @register_ik_method("anfis")
-class ANFISIK:
+class ANFISIK(PathIndependent):
     r"""Inverse kinematics by ANFIS networks, one per independent coordinate.
 
     Network ``j`` maps the fingertip position to :math:`\theta_j` (the thumb's

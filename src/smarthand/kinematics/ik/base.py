@@ -14,7 +14,17 @@ from smarthand._validation import as_array
 from smarthand.kinematics.forward import forward_kinematics
 from smarthand.models.finger import Finger
 
-__all__ = ["IKResult", "IKSolver", "IK_METHODS", "register_ik_method", "make_ik_solver", "inverse_kinematics"]
+__all__ = [
+    "IKResult",
+    "IKSolver",
+    "IK_METHODS",
+    "PathIndependent",
+    "concatenate_results",
+    "inverse_kinematics",
+    "make_ik_solver",
+    "make_result",
+    "register_ik_method",
+]
 
 #: A solution counts as reaching its target when the fingertip lands within this distance [m].
 POSITION_TOLERANCE = 1e-9
@@ -125,6 +135,48 @@ class IKSolver(Protocol):
         IKResult
         """
         ...
+
+
+class PathIndependent:
+    """Mixin of a method whose solution of a target does not depend on the others or on a seed.
+
+    Its `solve_path` is `solve` on the whole path at once (what `smarthand.kinematics.reference.solve_path`
+    calls), the same answers as solving node by node.
+    """
+
+    def solve_path(self, targets: NDArray[np.float64]) -> IKResult:
+        """Solve every target of a path in one call.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 2)
+            Fingertip positions along the path [m].
+        """
+        return self.solve(targets)
+
+
+def concatenate_results(results: list[IKResult]) -> IKResult:
+    """One `IKResult` for consecutive batches of targets (e.g. the nodes of a path solved one by one).
+
+    Parameters
+    ----------
+    results : list of IKResult
+        Of one method and tolerance, at least one.
+    """
+    ok = np.concatenate([r.reachable for r in results])
+    n_bad = int(np.count_nonzero(~ok))
+    notes = [r.message for r in results if not r.success]
+    msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
+    return IKResult(
+        q=np.concatenate([r.q for r in results]),
+        position_error=np.concatenate([r.position_error for r in results]),
+        within_limits=np.concatenate([r.within_limits for r in results]),
+        reachable=ok,
+        tolerance=results[0].tolerance,
+        method=results[0].method,
+        success=n_bad == 0,
+        message=msg if not notes else f"{msg}; first: {notes[0]}",
+    )
 
 
 #: The registered IK methods: name -> factory ``factory(finger, **options) -> IKSolver``.

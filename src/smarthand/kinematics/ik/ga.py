@@ -19,7 +19,7 @@ from numpy.typing import NDArray
 from scipy.optimize import differential_evolution
 
 from smarthand.kinematics.forward import forward_kinematics
-from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, PathIndependent, make_result, register_ik_method
 from smarthand.models.finger import Finger
 
 __all__ = ["GeneticIK"]
@@ -46,7 +46,7 @@ def _target_seed(seed: int, target: NDArray[np.float64]) -> np.random.SeedSequen
 
 
 @register_ik_method("ga")
-class GeneticIK:
+class GeneticIK(PathIndependent):
     """Differential evolution on :math:`f_1^2 + f_2^2` within the joint limits.
 
     Parameters

@@ -11,14 +11,27 @@ limits is kept.
 
 from __future__ import annotations
 
+from functools import lru_cache
+from importlib import resources
+from types import ModuleType
+
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand._cache import source_module
 from smarthand.kinematics.forward import coupled_jacobian, forward_kinematics
 from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, IKResult, make_result, register_ik_method
 from smarthand.models.finger import Finger
 
 __all__ = ["NewtonIK", "newton_solve"]
+
+
+@lru_cache(maxsize=1)
+def _kernels() -> ModuleType:
+    """The compiled continuation (`newton_kernels.py`), from the on-disk cache."""
+    text = resources.files("smarthand.kinematics.ik").joinpath("newton_kernels.py").read_text(encoding="utf-8")
+    body = text + "\n\nfrom numba import njit as _njit  # noqa: E402\n\nnewton_path = _njit(cache=True)(newton_path)\n"
+    return source_module("newton_path", body)
 
 
 def newton_solve(
@@ -155,6 +168,47 @@ class NewtonIK:
                 best_q[todo[ok]] = q[ok]
                 todo = todo[~ok]
         return make_result(f, targets, best_q, self.name, self.tolerance)
+
+    def solve_path(self, targets: NDArray[np.float64]) -> IKResult:
+        """Solve a path of targets, each Newton iteration started from the previous target's solution.
+
+        The first target is solved as by `solve` (from the grid of starts); the continuation runs in compiled
+        code (`newton_kernels.py`, the iteration of `newton_solve`). Targets whose solution is then not
+        within the limits and the tolerance are solved again one by one from the previous solution, as
+        `solve` with ``initial`` would.
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 2)
+            Fingertip positions along the path [m].
+
+        Returns
+        -------
+        IKResult
+        """
+        f = self.finger
+        targets = np.ascontiguousarray(targets, dtype=float)
+        first = self.solve(targets[:1])
+        if len(targets) == 1 or not first.reachable[0]:
+            return (
+                first
+                if len(targets) == 1
+                else make_result(f, targets, np.tile(first.q, (len(targets), 1)), self.name, self.tolerance)
+            )
+        S = np.ascontiguousarray(f.coupling_matrix, dtype=float)
+        theta = np.empty((len(targets) - 1, S.shape[1]))
+        theta0 = np.ascontiguousarray(first.q[0] @ np.linalg.pinv(S).T)
+        _kernels().newton_path(
+            np.asarray(f.base, dtype=float), np.asarray(f.lengths, dtype=float), S, theta0, targets[1:],
+            1.0 / f.reach, 1e-14, self.max_iterations, theta,
+        )  # fmt: skip
+        q = np.concatenate([first.q, self._wrapped(targets[1:], theta)])
+        ok = self._ok(targets, q)
+        for i in np.flatnonzero(~ok):
+            if i > 0 and ok[i - 1]:  # again from the previous node, as node-by-node continuation would
+                q[i] = self.solve(targets[i : i + 1], initial=q[i - 1 : i]).q[0]
+                ok[i] = self._ok(targets[i : i + 1], q[i : i + 1])[0]
+        return make_result(f, targets, q, self.name, self.tolerance)
 
     def _wrapped(self, targets: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.float64]:
         """Joint angles of converged `theta`, brought into the joint limits where they are only nominally out.

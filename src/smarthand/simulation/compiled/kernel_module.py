@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import hashlib
 from functools import lru_cache
 from importlib import resources
 from types import ModuleType
 
-from smarthand._cache import CACHE_PREFIX, cached_module
+from smarthand._cache import source_module
 from smarthand.dynamics.codegen import CODEGEN_VERSION, compiled_dynamics
 
 __all__ = ["kernels"]
@@ -43,12 +42,5 @@ def kernels(n: int, *, conditions: bool = True) -> ModuleType:
         f"CONDITIONS = {bool(conditions)}\n"
     )
     body = _kernel_source() + binding
-    parts = {
-        "kind": "engine-kernels",
-        "n": n,
-        "dynamics_key": dyn.key,
-        "kernels_sha256": hashlib.sha256(body.encode("utf-8")).hexdigest(),
-        "codegen_version": CODEGEN_VERSION,
-    }
-    name = f"{CACHE_PREFIX}engine_n{n}" + ("" if conditions else "_ideal")
-    return cached_module(name, parts, lambda: body).module
+    name = f"engine_n{n}" + ("" if conditions else "_ideal")
+    return source_module(name, body, dynamics_key=dyn.key, codegen_version=CODEGEN_VERSION)
