@@ -117,6 +117,7 @@ class NewtonIK:
         self.tolerance = tolerance
         self.grid = grid
         self.max_iterations = max_iterations
+        self._pinv = np.linalg.pinv(finger.coupling_matrix)
 
     def _starts(self) -> NDArray[np.float64]:
         box = self.finger.independent_limits
@@ -142,8 +143,7 @@ class NewtonIK:
         IKResult
         """
         f = self.finger
-        S = f.coupling_matrix
-        pinv = np.linalg.pinv(S)
+        pinv = self._pinv
         m = len(targets)
         best_q = None
         if initial is not None:
@@ -188,27 +188,35 @@ class NewtonIK:
         """
         f = self.finger
         targets = np.ascontiguousarray(targets, dtype=float)
-        first = self.solve(targets[:1])
-        if len(targets) == 1 or not first.reachable[0]:
-            return (
-                first
-                if len(targets) == 1
-                else make_result(f, targets, np.tile(first.q, (len(targets), 1)), self.name, self.tolerance)
-            )
-        S = np.ascontiguousarray(f.coupling_matrix, dtype=float)
-        theta = np.empty((len(targets) - 1, S.shape[1]))
-        theta0 = np.ascontiguousarray(first.q[0] @ np.linalg.pinv(S).T)
-        _kernels().newton_path(
-            np.asarray(f.base, dtype=float), np.asarray(f.lengths, dtype=float), S, theta0, targets[1:],
-            1.0 / f.reach, 1e-14, self.max_iterations, theta,
-        )  # fmt: skip
-        q = np.concatenate([first.q, self._wrapped(targets[1:], theta)])
+        # the first target from every grid start at once; it keeps the first start's solution that is
+        # reached, as `solve` trying the starts in turn would (or the first start's, if none is)
+        starts = self._starts()
+        tile = np.repeat(targets[:1], len(starts), axis=0)
+        candidates = self._wrapped(tile, np.concatenate([self._continue(targets[:1], th0) for th0 in starts]))
+        good = np.flatnonzero(self._ok(tile, candidates))
+        q0 = candidates[good[0] if len(good) else 0]
+        q = np.tile(q0, (len(targets), 1))
+        if len(targets) == 1 or not len(good):
+            return make_result(f, targets, q, self.name, self.tolerance)
+        q[1:] = self._wrapped(targets[1:], self._continue(targets[1:], q0 @ self._pinv.T))
         ok = self._ok(targets, q)
         for i in np.flatnonzero(~ok):
             if i > 0 and ok[i - 1]:  # again from the previous node, as node-by-node continuation would
                 q[i] = self.solve(targets[i : i + 1], initial=q[i - 1 : i]).q[0]
                 ok[i] = self._ok(targets[i : i + 1], q[i : i + 1])[0]
         return make_result(f, targets, q, self.name, self.tolerance)
+
+    def _continue(self, targets: NDArray[np.float64], theta0: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The compiled continuation from `theta0` along `targets`, shape (m, 2): the coordinates, shape (m, k)."""
+        f = self.finger
+        S = np.ascontiguousarray(f.coupling_matrix, dtype=float)
+        theta = np.empty((len(targets), S.shape[1]))
+        _kernels().newton_path(
+            np.asarray(f.base, dtype=float), np.asarray(f.lengths, dtype=float), S,
+            np.ascontiguousarray(theta0, dtype=float), np.ascontiguousarray(targets, dtype=float),
+            1.0 / f.reach, 1e-14, self.max_iterations, theta,
+        )  # fmt: skip
+        return theta
 
     def _wrapped(self, targets: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.float64]:
         """Joint angles of converged `theta`, brought into the joint limits where they are only nominally out.
@@ -234,7 +242,7 @@ class NewtonIK:
                 turns = np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))
                 q[:, i] -= 2 * np.pi * turns
                 shifted |= turns != 0
-        theta = q @ np.linalg.pinv(S).T
+        theta = q @ self._pinv.T
         if shifted.any():
             theta[shifted] = newton_solve(f, targets[shifted], theta[shifted], max_iterations=5)
         box = f.independent_limits

@@ -9,7 +9,7 @@ import numpy as np
 
 
 def newton_path(base, L, S, theta0, targets, unit, damping, max_iterations, out):
-    """Damped Newton along `targets`, each point started from the previous one's solution.
+    r"""Damped Newton along `targets`, each point started from the previous one's solution.
 
     The same iteration as `newton_solve` on one target:
     :math:`\Delta\theta = -(J^T J + \mu I)^{-1} J^T f`, lengths in units of the reach, stopped when the
