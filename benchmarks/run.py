@@ -39,6 +39,7 @@ def main() -> int:
     import bench_reproduce
     import bench_riccati
     import bench_study
+    import bench_user
 
     info = machine()
     others_before = steal_fraction()
@@ -51,6 +52,8 @@ def main() -> int:
     rows += bench_riccati.run(args.quick)
     print("== engine")
     rows += bench_engine.run(args.quick)
+    print("== what a user calls, end to end")
+    rows += bench_user.run(args.quick)
     if not args.skip_reproduce:
         print("== smarthand reproduce")
         rows += bench_reproduce.run(args.quick)

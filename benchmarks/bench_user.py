@@ -1,0 +1,324 @@
+"""Benchmark what a user calls, end to end, against baselines measured in the same run (issue 12).
+
+Rows (medians of repeats after warm-up; "fresh" = the memo of references and Riccati solutions emptied before
+each call, so the call pays for the inverse kinematics along the path, the Riccati solve and every table):
+
+* ``simulate_compiled(scenario, finger, "lqr")`` from a fresh scenario, index and thumb, 20 s, at the default
+  1 ms step and at the largest step whose joint angles stay within 1e-6 rad of a tight adaptive reference
+  (DOP853, rtol 1e-12, atol 1e-14) — the error is measured in the same run; with a breakdown (reference,
+  Riccati, gain schedule and reference tables, the loop alone);
+* the baseline a user would write: SciPy ``solve_ivp`` RK45 (rtol 1e-8, atol 1e-10) on the NumPy closed loop
+  with its own DRE solve (``solve_ivp`` backwards, dense output) — the reference is the package's, built
+  inside the timing;
+* the wall time of ``smarthand simulate`` (warm cache) in a fresh process, with where it goes (interpreter and
+  imports, the command itself);
+* a batch of Monte Carlo runs (thumb + index, PID + LQR, masses and inertias +-10 %) in which every run
+  stays within 1e-6 rad of its tight reference (checked on a sample), against the same runs one
+  ``simulate_compiled`` at a time;
+* a sweep over 100 distinct trajectories (the paper's motions time-scaled from 0.4 s to 20 s), references
+  and Riccati solutions included, against one ``simulate_compiled`` per trajectory.
+
+Run::
+
+    python benchmarks/bench_user.py [--quick]
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _common import Row, median_time, standalone  # noqa: E402
+
+from smarthand.analysis.robustness import perturbed_runs, time_scaled  # noqa: E402
+from smarthand.control import error_dynamics, gains, lqr_riccati  # noqa: E402
+from smarthand.dynamics.numeric import mass_matrix_and_bias  # noqa: E402
+from smarthand.models import default_scenario  # noqa: E402
+from smarthand.simulation import preparation, scenario_reference, simulate_scenario  # noqa: E402
+from smarthand.simulation.compiled import BatchRun, prepare_run, simulate_batch, simulate_compiled  # noqa: E402
+
+TOLERANCE = 1e-6  # rad: the accuracy asked for
+STEPS = (1e-2, 5e-3, 2.5e-3, 2e-3, 1e-3)  # candidate RK4 steps, largest first (each divides the 10 ms output)
+
+
+def _fresh() -> None:
+    """Forget every memoised reference and Riccati solution: the next call pays for them."""
+    preparation._reference.cache_clear()
+    gains._riccati.cache_clear()
+
+
+def _tight(scenario, finger, controller, plant=None):
+    tight = replace(scenario, rtol=1e-12, atol=1e-14)
+    if plant is None:
+        return simulate_scenario(tight, finger, controller).q
+    from smarthand.control import make_controller
+    from smarthand.simulation import simulate
+
+    setup = tight.fingers[finger]
+    run = simulate(
+        plant, make_controller(controller, tight, finger), scenario_reference(tight, finger),
+        t0=tight.t0, tf=tight.tf, q0=setup.initial_q, dq0=setup.initial_dq, g=tight.gravity,
+        dt_out=tight.dt_out, rtol=1e-12, atol=1e-14,
+    )  # fmt: skip
+    return run.q
+
+
+def user_scipy_baseline(scenario, finger_name):
+    """What a user writes: the DRE by solve_ivp backwards, then the closed loop by solve_ivp RK45, NumPy rhs."""
+    setup = scenario.fingers[finger_name]
+    finger, g = setup.finger, scenario.gravity
+    n = finger.n_joints
+    w = scenario.lqr[finger_name]
+    A, B = error_dynamics(n)
+    Rinv_Bt = np.linalg.solve(w.R, B.T)
+    S = B @ Rinv_Bt
+
+    def dre(_t, p):
+        P = p.reshape(2 * n, 2 * n)
+        return (-(P @ A) - A.T @ P - w.Q + P @ S @ P).ravel()
+
+    ric = solve_ivp(dre, (scenario.tf, scenario.t0), np.asarray(w.F).ravel(), rtol=1e-8, atol=1e-10, dense_output=True)
+    reference = scenario_reference(scenario, finger_name)
+    t_out = np.linspace(scenario.t0, scenario.tf, int(round((scenario.tf - scenario.t0) / scenario.dt_out)) + 1)
+
+    def rhs(t, y):
+        q, dq = y[:n], y[n:]
+        q_d, dq_d, ddq_d = reference(t)
+        K = Rinv_Bt @ ric.sol(t).reshape(2 * n, 2 * n)
+        u = -K @ np.concatenate([q_d - q, dq_d - dq])
+        M, N = mass_matrix_and_bias(finger, q, dq, g=g)
+        tau = M @ (ddq_d - u) + N
+        return np.concatenate([dq, np.linalg.solve(M, tau - N)])
+
+    y0 = np.concatenate([setup.initial_q, setup.initial_dq])
+    sol = solve_ivp(rhs, (scenario.t0, scenario.tf), y0, method="RK45", rtol=1e-8, atol=1e-10, t_eval=t_out)
+    return sol.y[:n].T
+
+
+def bench_single(quick: bool) -> list[Row]:
+    sc = default_scenario()
+    reps = 7 if quick else 21
+    rows = []
+    for finger, target in (("index", 5e-3), ("thumb", 3e-3)):
+        tight = _tight(sc, finger, "lqr")
+        simulate_compiled(sc, finger, "lqr")  # warm: compiled code loaded
+        errors = {dt: float(np.max(np.abs(simulate_compiled(sc, finger, "lqr", dt=dt).q - tight))) for dt in STEPS}
+        dt_ok = next(dt for dt in STEPS if errors[dt] <= TOLERANCE)
+        times = {}
+        for dt in sorted({dt_ok, 1e-3}, reverse=True):
+
+            def call(dt=dt, finger=finger):
+                _fresh()
+                return simulate_compiled(sc, finger, "lqr", dt=dt)
+
+            times[dt], _ = median_time(call, repeats=reps, warmup=2)
+        t_ref, _ = median_time(lambda f=finger: (_fresh(), scenario_reference(sc, f)), repeats=reps, warmup=1)
+        t_ric, _ = median_time(lambda f=finger: (_fresh(), lqr_riccati(sc, f, solver="fast")), repeats=reps, warmup=1)
+        breakdown = {}
+        for dt in times:
+            ref = scenario_reference(sc, finger)
+
+            def prepare(dt=dt, ref=ref, finger=finger):
+                return prepare_run(
+                    sc, finger, "lqr", dt=dt, reference=ref, ik=None, dt_out=None, sampling="stage", plant=None,
+                    plant_gravity=None, max_torque=1e3, conditions=None,
+                )  # fmt: skip
+
+            t_tables, _ = median_time(prepare, repeats=reps, warmup=1)
+            t_loop, _ = median_time(prepare().run, repeats=reps, warmup=1)
+            breakdown[dt] = (t_tables, t_loop)
+        t_user, _ = median_time(lambda f=finger: user_scipy_baseline(sc, f), repeats=2 if quick else 3, warmup=0)
+        err_user = float(np.max(np.abs(user_scipy_baseline(sc, finger) - tight)))
+        print(
+            f"  {finger}: within {TOLERANCE:g} rad from dt = {dt_ok * 1e3:g} ms ({errors[dt_ok]:.1e} rad); "
+            + ", ".join(f"{dt * 1e3:g} ms: {t * 1e3:.2f} ms" for dt, t in times.items())
+            + f"; reference {t_ref * 1e3:.2f} ms, Riccati {t_ric * 1e3:.2f} ms; user SciPy {t_user * 1e3:.0f} ms",
+            flush=True,
+        )
+        for dt, t in times.items():
+            tables, loop = breakdown[dt]
+            goal = target if dt == dt_ok else 10e-3
+            rows.append(
+                Row(
+                    f"single run end to end, fresh scenario, {finger}, LQR, 20 s, RK4 {dt * 1e3:g} ms",
+                    t * 1e3,
+                    "ms",
+                    f"<= {goal * 1e3:g} ms; >= 100x the user's SciPy",
+                    met=t <= goal and t_user / t >= 100,
+                    baseline_name="user SciPy RK45 + DRE",
+                    baseline=t_user * 1e3,
+                    note=f"error {errors[dt]:.1e} rad (user's {err_user:.1e}); reference {t_ref * 1e3:.2f} + Riccati "
+                    f"{t_ric * 1e3:.2f} + tables {max(tables - 0, 0) * 1e3:.2f} (reused reference and Riccati) "
+                    f"+ loop {loop * 1e3:.2f} ms",
+                )
+            )
+    return rows
+
+
+# what `smarthand simulate` imports before it works: the command module and the stages under it
+_CLI_IMPORTS = "import smarthand.cli.main, smarthand.cli.simulate, smarthand.simulation, smarthand.analysis.study"
+
+
+def bench_cli(quick: bool, tmp: Path) -> list[Row]:
+    env = dict(os.environ)
+    out = tmp / "sim.csv"
+    cmd = [sys.executable, "-m", "smarthand", "simulate", "--finger", "index", "--controller", "lqr", "--force"]
+
+    def simulate():
+        subprocess.run([*cmd, "--out", str(out)], check=True, capture_output=True, env=env)
+
+    simulate()  # warm the cache
+    reps = 3 if quick else 7
+    t_sim, _ = median_time(simulate, repeats=reps, warmup=1)
+    t_py, _ = median_time(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeats=reps)
+    t_imp, _ = median_time(
+        lambda: subprocess.run([sys.executable, "-c", _CLI_IMPORTS], check=True, env=env), repeats=reps
+    )
+    print(
+        f"  smarthand simulate (warm): {t_sim:.2f} s = interpreter {t_py:.2f} s + imports {t_imp - t_py:.2f} s "
+        f"+ command {t_sim - t_imp:.2f} s",
+        flush=True,
+    )
+    return [
+        Row(
+            "smarthand simulate --finger index --controller lqr, warm cache, wall time",
+            t_sim,
+            "s",
+            "<= 1.5 s",
+            met=t_sim <= 1.5,
+            baseline_name="python -c pass",
+            baseline=t_py,
+            note=f"imports {t_imp - t_py:.2f} s; the command (validation, cache loading, run, writing) "
+            f"{t_sim - t_imp:.2f} s",
+        )
+    ]
+
+
+def bench_batch(quick: bool) -> list[Row]:
+    sc = default_scenario()
+    count = 200 if quick else 2000
+    runs = {
+        c: [r for f in ("thumb", "index") for r in perturbed_runs(sc, f, c, count=count // 4, rel_std=0.1, rng=7)]
+        for c in ("pid", "lqr")
+    }
+    steps = {}
+    for c, rs in runs.items():  # the largest step within the tolerance on a sample of the perturbed runs
+        sample = rs[:: max(1, len(rs) // 4)][:4]
+        tights = [_tight(sc, r.finger, c, plant=_plant(sc, r)) for r in sample]
+        for dt in STEPS:
+            res = simulate_batch(sample, dt=dt, keep_trajectories=True)
+            err = max(float(np.max(np.abs(tr.q - q))) for tr, q in zip(res.trajectories, tights))
+            if err <= TOLERANCE:
+                steps[c] = (dt, err)
+                break
+    everything = runs["pid"] + runs["lqr"]
+    for c, rs in runs.items():
+        simulate_batch(rs[:4], dt=steps[c][0])
+
+    def batch():
+        return sum(len(simulate_batch(rs, dt=steps[c][0])) for c, rs in runs.items())
+
+    t, _ = median_time(batch, repeats=3 if quick else 5, warmup=1)
+    rate = len(everything) / t
+    few = everything[:: max(1, len(everything) // 40)]
+    t_one, _ = median_time(
+        lambda: [simulate_compiled(r.scenario, r.finger, r.controller, plant=r.plant) for r in few], repeats=1
+    )
+    base = len(few) / t_one
+    print(
+        f"  batch: {rate:.0f} runs/s (PID at {steps['pid'][0] * 1e3:g} ms, error {steps['pid'][1]:.1e} rad; "
+        f"LQR at {steps['lqr'][0] * 1e3:g} ms, {steps['lqr'][1]:.1e} rad); one simulate_compiled at a time "
+        f"(1 ms): {base:.0f} runs/s",
+        flush=True,
+    )
+    return [
+        Row(
+            f"batch, {len(everything)} Monte Carlo runs (thumb + index, PID + LQR, +-10 % m, I), each within 1e-6 rad",
+            rate,
+            "runs/s",
+            ">= 1000 runs/s on 2 cores",
+            met=rate >= 1000,
+            baseline_name="one simulate_compiled at a time, 1 ms",
+            baseline=base,
+            higher_is_better=True,
+            note=f"PID at {steps['pid'][0] * 1e3:g} ms ({steps['pid'][1]:.1e} rad), LQR at "
+            f"{steps['lqr'][0] * 1e3:g} ms ({steps['lqr'][1]:.1e} rad), errors measured on a sample against DOP853",
+        )
+    ]
+
+
+def _plant(scenario, run):
+    from smarthand.models import Finger
+
+    nominal = scenario.fingers[run.finger].finger
+    n = nominal.n_joints
+    p = run.plant
+    return Finger(
+        name=nominal.name, lengths=tuple(p[:n]), masses=tuple(p[n : 2 * n]), inertias=tuple(p[2 * n : 3 * n]),
+        com=tuple(p[3 * n : 4 * n]), joint_limits=nominal.joint_limits, base=nominal.base, coupling=nominal.coupling,
+    )  # fmt: skip
+
+
+def bench_sweep(quick: bool) -> list[Row]:
+    sc = default_scenario()
+    durations = np.linspace(0.4, 20.0, 100)
+
+    def sweep():
+        _fresh()
+        scenarios = [time_scaled(sc, float(d)) for d in durations]
+        return simulate_batch([BatchRun(s, f, "lqr") for s in scenarios for f in ("thumb", "index")])
+
+    sweep()
+    t, _ = median_time(sweep, repeats=2 if quick else 3, warmup=0)
+    res = sweep()
+
+    def serial():
+        _fresh()
+        for d in durations[::10]:
+            s = time_scaled(sc, float(d))
+            for f in ("thumb", "index"):
+                simulate_compiled(s, f, "lqr")
+
+    t_serial, _ = median_time(serial, repeats=1)
+    t_serial *= len(durations) / len(durations[::10])
+    print(f"  sweep over 100 trajectories x 2 fingers (LQR): {t:.2f} s; one run at a time: {t_serial:.2f} s")
+    return [
+        Row(
+            "sweep over 100 distinct trajectories (0.4-20 s), both fingers, LQR, references and Riccati included",
+            t,
+            "s",
+            "<= 2 s",
+            met=t <= 2.0 and bool(res.success.all()),
+            baseline_name="one simulate_compiled per run",
+            baseline=t_serial,
+            note=f"{len(res)} runs, all successful: {bool(res.success.all())}; baseline extrapolated from 20 runs",
+        )
+    ]
+
+
+def run(quick: bool = False) -> list[Row]:
+    import tempfile
+
+    print("single runs, end to end")
+    rows = bench_single(quick)
+    print("smarthand simulate")
+    with tempfile.TemporaryDirectory() as tmp:
+        rows += bench_cli(quick, Path(tmp))
+    print("batch within the tolerance")
+    rows += bench_batch(quick)
+    print("sweep over trajectories")
+    rows += bench_sweep(quick)
+    return rows
+
+
+if __name__ == "__main__":
+    start = time.perf_counter()
+    standalone(__doc__, run, quick_help="fewer repeats and smaller batches")
