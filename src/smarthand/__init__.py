@@ -22,15 +22,24 @@ Glossary of symbols used inside functions (SI units, angles in rad):
 ========  ==============================================================
 """
 
-from importlib.metadata import PackageNotFoundError, version
+from __future__ import annotations
 
-try:
-    __version__ = version("smarthand")
-except PackageNotFoundError:  # running from a source tree without installing
-    __version__ = "0.0.0+unknown"
+import importlib
 
-from smarthand._validation import SmarthandError
-from smarthand.models import Finger, Scenario, ScenarioError, default_scenario, load_scenario, paper_index, paper_thumb
+TYPE_CHECKING = False  # typing.TYPE_CHECKING without importing typing
+
+#: Where each public name lives; imported on first use (PEP 562), so that ``import smarthand`` is instant and
+#: the ``smarthand`` command can handle Ctrl-C before NumPy and Numba are imported.
+_LAZY = {
+    "Finger": "smarthand.models",
+    "Scenario": "smarthand.models",
+    "ScenarioError": "smarthand.models",
+    "SmarthandError": "smarthand._validation",
+    "default_scenario": "smarthand.models",
+    "load_scenario": "smarthand.models",
+    "paper_index": "smarthand.models",
+    "paper_thumb": "smarthand.models",
+}
 
 __all__ = [
     "Finger",
@@ -43,3 +52,41 @@ __all__ = [
     "paper_index",
     "paper_thumb",
 ]
+
+if TYPE_CHECKING:
+    from smarthand._validation import SmarthandError
+    from smarthand.models import (
+        Finger,
+        Scenario,
+        ScenarioError,
+        default_scenario,
+        load_scenario,
+        paper_index,
+        paper_thumb,
+    )
+
+    __version__: str
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("smarthand")
+    except PackageNotFoundError:  # running from a source tree without installing
+        return "0.0.0+unknown"
+
+
+def __getattr__(name: str) -> object:
+    if name == "__version__":
+        value = _version()
+    elif name in _LAZY:
+        value = getattr(importlib.import_module(_LAZY[name]), name)
+    else:
+        raise AttributeError(f"module 'smarthand' has no attribute {name!r}")
+    globals()[name] = value  # looked up once
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

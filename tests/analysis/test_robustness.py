@@ -254,3 +254,77 @@ def test_study_on_a_local_dask_cluster_gives_the_same_table(realistic, realistic
         )
     for k in realistic_study.table.columns:
         np.testing.assert_array_equal(remote.table[k], realistic_study.table[k])
+
+
+# --- studies too large, and studies whose runs would report garbage, are refused before any work ------------------
+
+
+def test_a_study_too_large_is_refused_before_anything_is_drawn(tmp_path):
+    # under an address-space limit: if the checks regressed, 1e9 plants would be drawn (8 GB of seeds alone)
+    from limited import refusals
+
+    setup = (
+        "from smarthand.models import scenario_from_dict, paper_thumb\n"
+        "from smarthand.analysis.robustness import robustness_study, perturbed_plants, perturbed_runs\n"
+        "short = scenario_from_dict({'simulation': {'tf': 2.0}})"
+    )
+    got = refusals(
+        {
+            "runs": "robustness_study(short, n=10**9, controllers=['pid', 'lqr'])",
+            "memory": "robustness_study(short, n=100_000, controllers=['pid', 'lqr', 'pd', 'lqr_inf'])",
+            "plants": "perturbed_plants(paper_thumb(), 10**7, {'mass': 0.1}, gravity=9.81)",
+            "count": "perturbed_runs(short, 'thumb', 'pid', count=10**7)",
+        },
+        cwd=tmp_path,
+        setup=setup,
+    )
+    assert got["runs"] == (
+        "`n` = 1000000000 (2 controllers x 2 fingers x 1 durations) gives 4000000000 runs, more than the 1000000 "
+        "allowed (the limit MAX_RUNS)"
+    )
+    # within the runs, over the memory: 800 000 runs and 2 000 000 rows, about 2.96 GiB
+    assert got["memory"] == (
+        "`n` = 100000 (4 controllers x 2 fingers x 1 durations) gives 800000 runs and 2000000 table rows, which would "
+        "need about 2.96 GiB, more than the 2 GiB allowed (the limit MAX_STUDY_BYTES)"
+    )
+    assert got["plants"] == "`n` must be at most 1000000 plants (the limit MAX_RUNS), got 10000000"
+    assert got["count"] == "`count` must be at most 1000000 runs (the limit MAX_RUNS), got 10000000"
+
+
+def test_a_study_whose_runs_would_report_garbage_is_refused(short):
+    slow = replace(short, conditions=replace(short.conditions, control=replace(short.conditions.control, rate=0.01)))
+    with pytest.raises(SmarthandError, match=r"^conditions\.control\.rate: 0\.01 Hz is too slow for controller 'pid'"):
+        robustness_study(slow, n=2, controllers=["pid"], fingers=["thumb"])
+    sampled = replace(
+        short, conditions=replace(short.conditions, control=replace(short.conditions.control, rate=1000.0, delay=0.6))
+    )
+    # a duration not longer than the delay: no command would act before its end
+    with pytest.raises(
+        SmarthandError, match=r"^conditions\.control\.delay: must be shorter than the motion, tf - t0 = 0\.5 s"
+    ):
+        robustness_study(sampled, n=2, controllers=["pd"], fingers=["thumb"], durations=[2.0, 0.5])
+
+
+def test_failed_runs_are_grouped_by_reason():
+    from smarthand.analysis.robustness import failure_reasons
+    from smarthand.analysis.tables import Table
+
+    messages = [
+        "ok",
+        "the simulation diverged at t = 0.5 s: tau_1 = 2e+03 N m is above 1000 N m in magnitude",
+        "the simulation diverged at t = 0.25 s: tau_1 = -3100.5 N m is above 1000 N m in magnitude",
+        "the simulation diverged at t = 1 s: dq_2 = nan rad/s is non-finite",
+    ]
+    table = Table(
+        {
+            "controller": np.array(["pid", "pid", "pid", "lqr"], dtype=object),
+            "finger": np.array(["thumb"] * 4, dtype=object),
+            "joint": np.ones(4, dtype=int),
+            "success": np.array([True, False, False, False]),
+            "message": np.array(messages, dtype=object),
+        }
+    )
+    assert failure_reasons(table) == [
+        ("pid/thumb", "the simulation diverged at t = # s: tau_1 = # N m is above # N m in magnitude", 2, messages[1]),
+        ("lqr/thumb", "the simulation diverged at t = # s: dq_2 = nan rad/s is non-finite", 1, messages[3]),
+    ]

@@ -59,3 +59,63 @@ def test_best_points_count_failures_and_give_nan_where_every_point_failed():
     assert list(best["finger"]) == ["thumb", "index"] and list(best["failed_points"]) == [2, 6]
     assert (best["kp"][0], best["kd"][0], best["ise_rad2_s"][0]) == (2.0, 20.0, 3.0)
     assert np.isnan([best["kp"][1], best["kd"][1], best["ise_rad2_s"][1]]).all()
+
+
+def test_a_sweep_too_large_is_refused(tmp_path):
+    # under an address-space limit: if the checks regressed, a million scenarios would be built
+    from limited import refusals
+
+    setup = (
+        "import numpy as np\n"
+        "from smarthand.models import scenario_from_dict\n"
+        "from smarthand.analysis.sweep import gain_sweep\n"
+        "short = scenario_from_dict({'simulation': {'tf': 2.0}})"
+    )
+    got = refusals(
+        {
+            "axis": "gain_sweep(short, 'pid', ('kp', np.ones(1001)), ('kd', [1.0]))",
+            "grid": "gain_sweep(short, 'pid', ('kp', np.arange(1.0, 1001.0)), ('kd', np.arange(1.0, 1001.0)))",
+        },
+        cwd=tmp_path,
+        setup=setup,
+    )
+    assert got["axis"] == "`x` must hold at most 1000 values (the limit MAX_AXIS_POINTS), got 1001"
+    assert got["grid"] == (
+        "`x` x `y` = 1000 x 1000 points x 2 fingers gives 2000000 runs, more than the 1000000 allowed (the limit "
+        "MAX_RUNS)"
+    )
+
+
+def test_points_the_control_rate_cannot_follow_fail_with_their_reason(short):
+    from dataclasses import replace
+
+    from smarthand.analysis.robustness import failure_reasons
+
+    sampled = replace(
+        short, conditions=replace(short.conditions, control=replace(short.conditions.control, rate=100.0))
+    )
+    # kd T < 2 at 100 Hz: kd = 300 cannot be followed, kd = 30 can
+    res = gain_sweep(sampled, "pid", ("kp", [100.0]), ("kd", [30.0, 300.0]), fingers=["thumb"])
+    ok, refused = res.table["joint"] == 1, None
+    assert list(res.table["success"][ok]) == [True, False]
+    refused = str(res.table["message"][ok][1])
+    assert refused.startswith("conditions.control.rate: 100 Hz is too slow for controller 'pid' on finger 'thumb'")
+    assert np.isfinite(res.cost["thumb"][0, 0]) and np.isnan(res.cost["thumb"][1, 0])
+    assert best_points(res)["failed_points"][0] == 1
+    ((label, _, count, example),) = failure_reasons(res.table)
+    assert (label, count, example) == ("thumb", 1, refused)
+    every = gain_sweep(sampled, "pid", ("kp", [100.0]), ("kd", [300.0, 400.0]), fingers=["thumb"])  # none is run
+    assert not every.table["success"].any() and np.isnan(every.cost["thumb"]).all()
+
+
+def test_a_condition_that_fails_every_point_refuses_the_sweep(short):
+    from dataclasses import replace
+
+    from smarthand.models import ScenarioError
+    from smarthand.models.conditions import Disturbance
+
+    fast = replace(
+        short, conditions=replace(short.conditions, disturbance=Disturbance(amplitude=1e-3, frequency=500.0))
+    )
+    with pytest.raises(ScenarioError, match=r"^conditions\.disturbance\.frequency: 500 Hz is not resolved"):
+        gain_sweep(fast, "pid", ("kp", [100.0]), ("kd", [30.0]))

@@ -3,7 +3,16 @@
 import numpy as np
 import pytest
 
-from smarthand.analysis.tables import SUMMARY_METRICS, Table, metric_columns, summarize, worst_joint
+from smarthand import SmarthandError
+from smarthand.analysis.tables import (
+    SUMMARY_METRICS,
+    Summary,
+    SummaryColumn,
+    Table,
+    metric_columns,
+    summarize,
+    worst_joint,
+)
 from smarthand.simulation import BatchRun, simulate_batch
 from smarthand.simulation.metrics import METRIC_NAMES
 
@@ -34,6 +43,25 @@ def test_summary_is_the_worst_joint_statistics(study):
         ~np.isfinite([sel["settling_time_s"][sel["run"] == r].max() for r in range(4)])
     )
     assert {f"{m}_{stat}" for m in SUMMARY_METRICS for stat in ("median", "p95", "max")} <= set(s.columns)
+
+
+def test_a_summary_column_is_labelled_by_its_group(study):
+    s = summarize(study.table)
+    median = s["rms_error_rad_median"]
+    assert isinstance(s, Summary) and isinstance(median, SummaryColumn)
+    assert s.by == ("duration_s", "controller", "finger")
+    assert median.groups == s.groups and len(set(s.groups)) == len(s) == 8 and (2.0, "pid", "index") in s.groups
+    i = s.groups.index((2.0, "pid", "index"))
+    # by group, by position, as an array, as a mapping: the same entry
+    assert median[2.0, "pid", "index"] == median[i] == np.asarray(median)[i] == median.as_dict()[(2.0, "pid", "index")]
+    assert list(median) == list(s.columns["rms_error_rad_median"])
+    assert s["runs"][0.5, "lqr_inf", "thumb"] == 4
+    assert list(s["controller"]) == [g[1] for g in s.groups]  # the labels themselves stay plain arrays
+    assert "duration_s=2.0, controller=pid, finger=index" in repr(median)
+    with pytest.raises(SmarthandError, match=r"`group` \(1\.0, 'pid', 'index'\) is not a group of the summary"):
+        median[1.0, "pid", "index"]
+    by_finger = summarize(study.table, by=("finger",))["overshoot_pct_max"]
+    assert by_finger["thumb"] == by_finger.as_dict()[("thumb",)]
 
 
 def test_worst_joint_and_summary_leave_failed_runs_out():

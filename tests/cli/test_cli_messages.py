@@ -27,7 +27,9 @@ def _files(tmp_path: Path) -> dict[str, Path]:
         "existing.csv": "an earlier result\n",
         "existing.npz": "an earlier model\n",
         "model.npz": "not used\n",
-        "kp.toml": "[simulation]\ntf = 0.2\n[controllers.pid]\nkp = 1e9\n",
+        # a runaway torque from the first sample: the thumb starts at 1e6 rad/s (kp = 1e9, used before, is now
+        # refused before the run: the 1 ms RK4 step cannot follow its -50 +- 31623j 1/s poles)
+        "kp.toml": "[simulation]\ntf = 0.2\n[fingers.thumb]\ninitial_dq = [1e6, 0.0]\n",
         "riccati.toml": (
             "[simulation]\ntf = 2.0\n[controllers.lqr]\nallow_indefinite_q = true\n[controllers.lqr.thumb]\n"
             "Q = [[-100.0, 0, 0, 0], [0, -100.0, 0, 0], [0, 0, -100.0, 0], [0, 0, 0, -100.0]]\n"
@@ -138,9 +140,10 @@ def test_cli_message(tmp_path, monkeypatch, capsys, case):
 
 # --- failures found by the message audit, each provoked for real ---------------------------------------
 
-#: An ANFIS the hybrid rule cannot train: 100 membership functions on a raw coordinate, fed 100 samples, fit them
-#: at once, and the steps that follow make the training errors grow (5e-13 -> 2e-8 rad and 1e-12 -> 3e-10 rad).
-UNTRAINABLE_ANFIS = '[ik.anfis]\nn_mfs = [100, 1]\nn_train = 100\ninputs = "cartesian"\nepochs = 20\n'
+#: An ANFIS the hybrid rule cannot train: 100 membership functions on a raw coordinate, fed 600 samples (the fewest
+#: for their 300 consequents, smarthand._limits.MIN_SAMPLES_PER_CONSEQUENT), and the steps that follow make the
+#: training errors grow (0.0964 -> 0.1002 rad and 0.165 -> 0.545 rad).
+UNTRAINABLE_ANFIS = '[ik.anfis]\nn_mfs = [100, 1]\nn_train = 600\ninputs = "cartesian"\nepochs = 20\n'
 
 
 def test_failed_anfis_training_writes_nothing(tmp_path, capsys):

@@ -1,12 +1,22 @@
-"""The command line's dispatch: a bad scenario, whatever the command, is one line per problem and no traceback."""
+"""The command line's dispatch: a bad scenario, whatever the command, is one line per problem and no traceback.
+
+Nor is there one for an empty ``--out`` or for a signal at any moment of a command's start: the entry point imports
+nothing heavy before `main` has installed its signal handling (checked in a fresh interpreter, and by signals sent
+to real subprocesses at several moments of their first second).
+"""
 
 import re
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import pytest
 
 import smarthand
+import smarthand.cli.main as cli_main
+from smarthand import SmarthandError
 from smarthand.cli.main import build_parser, main
 
 BAD_CONFIGS = {
@@ -93,3 +103,90 @@ def test_version_and_operating_system_errors(tmp_path, capsys):
     assert main(["simulate", "--finger", "thumb", "--controller", "pid", "--out", str(out)]) == 1
     err = capsys.readouterr().err.strip()
     assert err.startswith("smarthand: error: ") and "Traceback" not in err and str(blocker) in err
+
+
+# --- no traceback, whatever the arguments or the moment of a Ctrl-C ----------------------------------------
+
+EMPTY_OUT = {
+    "reproduce": ["reproduce"],
+    "simulate": ["simulate", "--finger", "thumb", "--controller", "pid"],
+    "ik": ["ik", "--finger", "thumb", "--method", "newton", "--targets", "t.csv"],
+    "train-anfis": ["train-anfis", "--finger", "thumb"],
+    "ik-benchmark": ["ik-benchmark", "--n-targets", "1"],
+    "study robustness": ["study", "robustness", "--n", "1"],
+    "study sweep": ["study", "sweep", "--controller", "pid", "--x", "kp=1", "--y", "kd=1"],
+}
+
+
+@pytest.mark.parametrize("command", list(EMPTY_OUT))
+def test_an_empty_out_is_one_line_naming_the_flag(tmp_path, monkeypatch, capsys, command):
+    # `--out ''` was a ValueError traceback (simulate, ik, train-anfis), "'.' already exists" (reproduce), or
+    # silently the default file (train-anfis) or no file at all (ik-benchmark)
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "t.csv").write_text("x,y\n0.05,0.05\n")
+    assert main([*EMPTY_OUT[command], "--out", ""]) == 2
+    assert capsys.readouterr().err == "smarthand: error: --out must name a file or directory, got ''\n"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["t.csv"]
+
+
+def test_an_empty_out_is_refused_before_the_command_runs():
+    args = build_parser().parse_args(["simulate", "--finger", "thumb", "--controller", "pid", "--out", ""])
+    with pytest.raises(SmarthandError, match=r"^--out must name a file or directory, got ''$"):
+        cli_main._check_out(args)
+
+
+def test_the_package_names_load_on_first_use():
+    assert smarthand.paper_thumb().name == "thumb" and "Finger" in dir(smarthand)
+    with pytest.raises(AttributeError, match=r"^module 'smarthand' has no attribute 'nope'$"):
+        smarthand.nope  # noqa: B018
+
+
+def test_importing_the_entry_point_imports_nothing_heavy():
+    # the console script imports `smarthand.cli.main` before `main` runs: a Ctrl-C during heavy imports there
+    # could not be handled. The library comes in inside `main`, under its signal handling.
+    code = "import sys, smarthand.cli.main; print(sorted({m.split('.')[0] for m in sys.modules}))"
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    heavy = {"numpy", "scipy", "sympy", "numba", "matplotlib", "tqdm"} & set(eval(proc.stdout))
+    assert not heavy, f"importing the entry point imports {sorted(heavy)}"
+
+
+def _startup_seconds() -> float:
+    """How long this machine takes now to start a bare interpreter (with the virtualenv's site packages)."""
+    start = time.monotonic()
+    subprocess.run([sys.executable, "-c", "pass"], check=True)
+    return time.monotonic() - start
+
+
+ENTRY_POINTS = {
+    "python -m smarthand": [sys.executable, "-m", "smarthand"],
+    "smarthand": [str(Path(sys.executable).with_name("smarthand"))],
+}
+
+
+@pytest.mark.parametrize(
+    ("entry", "sig"),
+    [("smarthand", signal.SIGINT), ("python -m smarthand", signal.SIGINT), ("smarthand", signal.SIGTERM)],
+    ids=["smarthand-SIGINT", "python -m smarthand-SIGINT", "smarthand-SIGTERM"],
+)
+def test_a_signal_in_the_first_second_is_one_line_and_no_traceback(tmp_path, entry, sig):
+    # a SIGINT in the first 0.8 s (the imports of NumPy, Numba, ...) was a KeyboardInterrupt traceback. Before
+    # the interpreter has started (its own `site` imports, a few ms) Python itself reports it: not tested.
+    argv = ENTRY_POINTS[entry]
+    if not Path(argv[0]).exists():
+        pytest.skip(f"no {argv[0]}")
+    floor = 3 * _startup_seconds()
+    code, what = (130, "interrupted") if sig == signal.SIGINT else (143, "terminated (SIGTERM)")
+    for delay in (0.0, 0.1, 0.2, 0.35, 0.5, 0.8):
+        proc = subprocess.Popen(
+            [*argv, "reproduce", "--out", "res"],
+            cwd=tmp_path,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        time.sleep(floor + delay)
+        proc.send_signal(sig)
+        out, err = proc.communicate(timeout=60)
+        assert proc.returncode == code and "Traceback" not in err, (delay, proc.returncode, err)
+        assert err.splitlines()[-1] == f"smarthand: {what}; no partial output was kept", (delay, err)
+        assert list(tmp_path.iterdir()) == [], delay

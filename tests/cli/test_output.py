@@ -3,7 +3,10 @@
 Oracles: the file system after the fact. An interrupted command (Ctrl-C simulated in-process at every stage of
 `reproduce`, and a real SIGINT to a subprocess) must exit with 130 and "interrupted", leave no output and no
 temporary (``.partial``) file, and leave an existing output directory exactly as it was; ``--force`` replaces a
-directory whole; provenance is compared with what is installed.
+directory smarthand wrote, whole, and nothing else (a directory holding someone's file, a pipe, a link, the current
+directory: refused before any work); an output that appears while the command runs is never replaced, the results
+are kept beside it under a name the error gives; SIGTERM and SIGHUP clean up as Ctrl-C does; provenance is compared
+with what is installed.
 """
 
 from __future__ import annotations
@@ -12,7 +15,9 @@ import contextlib
 import io
 import json
 import os
+import re
 import signal
+import socket
 import stat
 import subprocess
 import sys
@@ -25,16 +30,19 @@ import numpy as np
 import pytest
 
 import smarthand
-import smarthand.cli.output as output
+import smarthand.cli.atomic as atomic
 import smarthand.cli.reproduce as reproduce
 from smarthand.analysis.tables import Table
 from smarthand.cli.main import main
 from smarthand.cli.output import (
+    MARKER,
     OutputExistsError,
+    OutputRefusedError,
     atomic_directory,
     atomic_file,
     refuse_existing,
     scenario_record,
+    sidecar,
     table_csv,
     table_markdown,
 )
@@ -53,6 +61,7 @@ EXPECTED_FILES = {
     "metrics.json",
     "metrics.md",
     "runs",
+    MARKER,  # what smarthand wrote there: --force replaces the directory only if nothing else is in it
 }
 
 
@@ -210,17 +219,19 @@ def test_train_anfis_records_what_produced_it(tmp_path, capsys):
 # --- existing outputs ------------------------------------------------------------------------------------
 
 
-def _existing(directory: Path) -> dict[str, bytes]:
-    (directory / "runs").mkdir(parents=True)
-    (directory / "metrics.json").write_text('{"an": "earlier run"}')
-    (directory / "runs" / "old.csv").write_text("t\n0\n")
-    (directory / "notes.txt").write_text("mine")
+def _existing(directory: Path, *, by_smarthand: bool = True) -> dict[str, bytes]:
+    """An earlier output in `directory` (written by smarthand, so that --force may replace it, or by hand)."""
+    with atomic_directory(directory) if by_smarthand else contextlib.nullcontext(directory) as where:
+        (where / "runs").mkdir(parents=True)
+        (where / "metrics.json").write_text('{"an": "earlier run"}')
+        (where / "runs" / "old.csv").write_text("t\n0\n")
+        (where / "notes.txt").write_text("an earlier run's notes" if by_smarthand else "mine")
     return _tree(directory)
 
 
 def test_an_existing_directory_is_refused_and_untouched(tmp_path, quick_config, capsys):
     out = tmp_path / "res"
-    before = _existing(out)
+    before = _existing(out, by_smarthand=False)
     code, _, err = _run(["reproduce", "--config", quick_config, "--out", out], capsys)
     assert code == 2
     errors = [line for line in err.splitlines() if not line.startswith("smarthand: warning: ")]
@@ -258,6 +269,210 @@ def test_existing_outputs_are_refused_before_any_work_naming_the_first(tmp_path)
     with pytest.raises(OutputExistsError, match=r"output file '.*old\.csv' already exists; pass --force"):
         refuse_existing([new, old], force=False)
     refuse_existing([new], force=False)
+
+
+# --- --force replaces only what smarthand wrote, and says so before any work -----------------------------
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Fail the test if a command starts its work (a study, a simulation, a training)."""
+    import smarthand.kinematics.ik.anfis as anfis
+    import smarthand.simulation as simulation
+
+    def work(*args, **kwargs):
+        pytest.fail("the command started its work before refusing its output")
+
+    monkeypatch.setattr(reproduce, "run_study", work)
+    monkeypatch.setattr(simulation, "simulate_compiled", work)
+    monkeypatch.setattr(anfis.ANFISIK, "__init__", work)
+
+
+def _someones_directory(out: Path) -> None:
+    out.mkdir()
+    (out / "notes.txt").write_text("mine")
+
+
+def _smarthands_with_a_file_added(out: Path) -> None:
+    _existing(out)
+    (out / "runs" / "mine.txt").write_text("mine")
+
+
+FORCE_REFUSED = {
+    "a directory of someone's": (
+        "res",
+        _someones_directory,
+        r"output directory 'res' was not written by smarthand alone: it holds 'notes\.txt', which smarthand did not "
+        r"write; --force replaces only smarthand's own outputs: choose another --out",
+    ),
+    "smarthand's directory with someone's file added": (
+        "res",
+        _smarthands_with_a_file_added,
+        r"output directory 'res' was not written by smarthand alone: it holds 'runs/mine\.txt'",
+    ),
+    ".": (".", None, r"output directory '\.' is the current directory; smarthand never replaces it, even with --force"),
+    "..": ("..", None, r"output directory '\.\.' holds the current directory; smarthand never replaces it"),
+    "/": ("/", None, r"output directory '/' holds the current directory; smarthand never replaces it"),
+    "~": ("home", None, r"output directory 'home' is the home directory; smarthand never replaces it"),
+    "a named pipe": ("pipe", os.mkfifo, r"output 'pipe' is a named pipe \(FIFO\); smarthand replaces only files"),
+    "a symbolic link": ("link", lambda p: p.symlink_to("/"), r"output 'link' is a symbolic link; smarthand replaces"),
+}
+
+
+@pytest.mark.parametrize("case", list(FORCE_REFUSED))
+def test_force_refuses_what_smarthand_did_not_write_before_any_work(
+    fast, no_work, monkeypatch, tmp_path, quick_config, capsys, case
+):
+    # `reproduce --out . --force` computed everything, then failed with "Device or resource busy" and left ..old-*
+    # directories; `--out ~/somedir --force` deleted every file of somedir
+    out, make, match = FORCE_REFUSED[case]
+    work = tmp_path / "work"
+    work.mkdir()
+    monkeypatch.chdir(work)
+    (work / "home").mkdir()
+    monkeypatch.setenv("HOME", str(work / "home"))
+    if make is not None:
+        make(work / out)
+    before = {p.name: p.lstat() for p in work.iterdir()}
+    code, _, err = _run(["reproduce", "--config", quick_config, "--out", out, "--force"], capsys)
+    errors = [line for line in err.splitlines() if not line.startswith("smarthand: warning: ")]
+    assert code == 2 and len(errors) == 1 and re.fullmatch("smarthand: error: " + match + ".*", errors[0]), err
+    after = {p.name: p.lstat() for p in work.iterdir()}
+    assert after.keys() == before.keys() and all(after[k].st_ino == before[k].st_ino for k in after)
+    if make is _someones_directory:
+        assert (work / "res" / "notes.txt").read_text() == "mine"
+
+
+SPECIAL_FILES = {
+    "a named pipe": (os.mkfifo, "a named pipe (FIFO)"),
+    "a socket": (lambda p: socket.socket(socket.AF_UNIX).bind(str(p)), "a socket"),
+    "a symbolic link to a file": (lambda p: p.symlink_to(p.with_name("target.csv")), "a symbolic link"),
+}
+FILE_COMMANDS = {
+    "simulate": ["simulate", "--finger", "thumb", "--controller", "pid"],
+    "train-anfis": ["train-anfis", "--finger", "thumb"],
+    "ik": ["ik", "--finger", "thumb", "--method", "newton", "--targets", "targets.csv"],
+}
+
+
+@pytest.mark.parametrize("command", list(FILE_COMMANDS))
+@pytest.mark.parametrize("case", list(SPECIAL_FILES))
+def test_force_never_writes_over_a_special_file(no_work, monkeypatch, tmp_path, capsys, command, case):
+    # as root, `simulate --out /dev/null --force` turned /dev/null into a regular file; a FIFO stands in for it here
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "targets.csv").write_text("x,y\n0.05,0.05\n")
+    (tmp_path / "target.csv").write_text("precious")
+    make, what = SPECIAL_FILES[case]
+    make(tmp_path / "out")
+    kind = stat.S_IFMT((tmp_path / "out").lstat().st_mode)
+    code, _, err = _run([*FILE_COMMANDS[command], "--out", "out", "--force"], capsys)
+    assert code == 2 and err == (
+        f"smarthand: error: output 'out' is {what}; smarthand replaces only files and directories it wrote, "
+        "even with --force: choose another --out\n"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["out", "target.csv", "targets.csv"]  # no out.json
+    assert stat.S_IFMT((tmp_path / "out").lstat().st_mode) == kind  # still a pipe, a socket, a link
+    assert (tmp_path / "target.csv").read_text() == "precious"  # and what the link points to is untouched
+
+
+@pytest.mark.parametrize("command", list(FILE_COMMANDS))
+def test_a_pair_is_refused_whole_when_its_record_may_not_be_replaced(no_work, monkeypatch, tmp_path, capsys, command):
+    # with side.csv.json a directory and --force, the CSV was written and its record was missing
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "targets.csv").write_text("x,y\n0.05,0.05\n")
+    (tmp_path / "side.csv").write_text("an earlier run")
+    (tmp_path / "side.csv.json").mkdir()
+    (tmp_path / "side.csv.json" / "notes.txt").write_text("mine")
+    code, _, err = _run([*FILE_COMMANDS[command], "--out", "side.csv", "--force"], capsys)
+    assert code == 2 and err.startswith(
+        "smarthand: error: output directory 'side.csv.json' was not written by smarthand alone: it holds 'notes.txt'"
+    )
+    assert (tmp_path / "side.csv").read_text() == "an earlier run"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["side.csv", "side.csv.json", "targets.csv"]
+
+
+def test_a_record_needs_a_file_name():
+    assert sidecar(Path("d/run.csv")) == Path("d/run.csv.json")
+    for out in (".", "..", "/", ""):
+        with pytest.raises(OutputRefusedError, match=r"^--out '(\.|\.\.|/)' names no file; expected a file name"):
+            sidecar(Path(out))
+
+
+@pytest.mark.parametrize("out", [".", "..", "/"])
+@pytest.mark.parametrize("command", list(FILE_COMMANDS))
+def test_an_out_that_names_no_file_is_refused(no_work, monkeypatch, tmp_path, capsys, command, out):
+    # `simulate --out .` was a ValueError traceback: PosixPath('.') has an empty name
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "targets.csv").write_text("x,y\n0.05,0.05\n")
+    code, _, err = _run([*FILE_COMMANDS[command], "--out", out, "--force"], capsys)
+    assert code == 2 and err.startswith("smarthand: error: ") and err.count("\n") == 1, err
+    assert err in (
+        f"smarthand: error: --out {out!r} names no file; expected a file name such as run.csv\n",
+        f"smarthand: error: output directory {out!r} holds the current directory; smarthand never replaces it, "
+        "even with --force: choose another --out\n",
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["targets.csv"]
+
+
+# --- an output that appears while the command runs is never replaced -------------------------------------
+
+
+@pytest.mark.parametrize("force", [False, True], ids=["", "--force"])
+def test_a_directory_made_during_the_run_is_kept_and_so_are_the_results(
+    fast, monkeypatch, tmp_path, quick_config, capsys, force
+):
+    # `reproduce --out race & sleep 2.5; mkdir race; echo x > race/precious.txt` exited 0, precious.txt gone
+    out = tmp_path / "race"
+
+    def run_study(scenario, **kwargs):
+        out.mkdir()
+        (out / "precious.txt").write_text("x")
+        return fast(scenario, **kwargs)
+
+    monkeypatch.setattr(reproduce, "run_study", run_study)
+    code, stdout, err = _run(["reproduce", "--config", quick_config, "--out", out] + ["--force"] * force, capsys)
+    errors = [line for line in err.splitlines() if not line.startswith("smarthand: warning: ")]
+    assert code == 1 and len(errors) == 1, err
+    assert errors[0].startswith(f"smarthand: error: output {'directory ' * force}{str(out)!r} ")
+    assert errors[0].endswith(f"; nothing was replaced, this run's results are in {str(out) + '.1'!r}")
+    assert _tree(out) == {"precious.txt": b"x"}
+    assert {p.name for p in (tmp_path / "race.1").iterdir()} == EXPECTED_FILES
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["race", "race.1"]  # no .partial, no .old
+
+
+def test_a_record_made_during_the_run_keeps_the_pair_elsewhere(monkeypatch, tmp_path, capsys):
+    import smarthand.simulation as simulation
+
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[simulation]\ntf = 0.2\nrtol = 1e-6\natol = 1e-8\n")
+    out = tmp_path / "run.csv"
+    original = simulation.simulate_compiled
+
+    def simulate(*args, **kwargs):
+        (tmp_path / "run.csv.json").write_text("someone's")
+        return original(*args, **kwargs)
+
+    monkeypatch.setattr(simulation, "simulate_compiled", simulate)
+    argv = ["simulate", "--finger", "thumb", "--controller", "pid", "--config", cfg, "--out", out]
+    code, stdout, err = _run(argv, capsys)
+    assert code == 1 and err.startswith(f"smarthand: error: output {str(out) + '.json'!r} appeared while this"), err
+    assert err.rstrip().endswith(
+        f"results are in {str(tmp_path / 'run.1.csv')!r} and {str(tmp_path / 'run.1.csv.json')!r}"
+    )
+    assert (tmp_path / "run.csv.json").read_text() == "someone's"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.1.csv", "run.1.csv.json", "run.csv.json", "short.toml"]
+    assert json.loads((tmp_path / "run.1.csv.json").read_text())["smarthand_version"]
+
+
+def test_a_partial_directory_of_an_ended_process_is_removed_by_the_next_run(fast, tmp_path, quick_config, capsys):
+    # `timeout -s KILL 5 smarthand reproduce --out t` leaves .t.partial-* (no handler can run on SIGKILL)
+    proc = subprocess.Popen([sys.executable, "-c", "pass"])
+    proc.wait()
+    stale = tmp_path / f".res.partial-{atomic._host()}-{proc.pid}-abcd1234"
+    (stale / "runs").mkdir(parents=True)
+    (stale / "runs" / "pid_thumb.csv").write_text("")
+    assert _run(["reproduce", "--config", quick_config, "--out", tmp_path / "res"], capsys)[0] == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]
 
 
 # --- tables as text --------------------------------------------------------------------------------------
@@ -330,7 +545,7 @@ def _interrupt_halfway_through_a_file(monkeypatch):
         fh = original(fd, *args, **kw)
         return HalfWriter(fh) if len(calls) == 2 else fh
 
-    monkeypatch.setattr(output.os, "fdopen", fdopen)
+    monkeypatch.setattr(atomic.os, "fdopen", fdopen)
 
 
 def _interrupt_while_saving_a_figure(monkeypatch):
@@ -347,18 +562,18 @@ def _interrupt_while_saving_a_figure(monkeypatch):
     monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
 
 
-def _ctrl_c_while_renaming(monkeypatch, prefix):
-    """A real SIGINT arrives as the first temporary named `prefix`... is renamed into place."""
-    original = os.replace
+def _ctrl_c_while_renaming(monkeypatch, prefix, sig=signal.SIGINT):
+    """A real SIGINT (or `sig`) arrives as the first temporary named `prefix`... is renamed into place."""
+    original = atomic.rename_noreplace
     sent = []
 
-    def replace(src, dst, *args, **kw):
+    def rename_noreplace(src, dst):
         if not sent and Path(src).name.startswith(prefix):
             sent.append(src)
-            os.kill(os.getpid(), signal.SIGINT)
-        return original(src, dst, *args, **kw)
+            os.kill(os.getpid(), sig)
+        return original(src, dst)
 
-    monkeypatch.setattr(output.os, "replace", replace)
+    monkeypatch.setattr(atomic, "rename_noreplace", rename_noreplace)
     return sent
 
 
@@ -417,6 +632,44 @@ def test_ctrl_c_between_a_csv_and_its_record_keeps_both_or_neither(monkeypatch, 
     assert json.loads((tmp_path / "run.csv.json").read_text())["smarthand_version"]
 
 
+@pytest.fixture
+def guard():
+    """SIGTERM and SIGHUP raise in this test rather than end the test session, should they get past `main`."""
+
+    def handler(signum, frame):
+        raise AssertionError(f"{signal.Signals(signum).name} got past smarthand's handling")
+
+    previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGHUP)}
+    yield
+    for sig, h in previous.items():
+        signal.signal(sig, h)
+
+
+@pytest.mark.parametrize(("sig", "code"), [(signal.SIGTERM, 143), (signal.SIGHUP, 129)], ids=["SIGTERM", "SIGHUP"])
+@pytest.mark.parametrize("stage", ["during the runs", "while saving a figure", "during the final renames"])
+def test_sigterm_and_sighup_are_handled_as_ctrl_c(
+    fast, guard, monkeypatch, tmp_path, quick_config, capsys, stage, sig, code
+):
+    # SIGTERM and SIGHUP left .t.partial-* directories with partial figures and 0-byte CSVs
+    out = tmp_path / "res"
+    before = _existing(out)
+    if stage == "during the runs":
+        monkeypatch.setattr(reproduce, "run_study", lambda *a, **k: os.kill(os.getpid(), sig) or time.sleep(5))
+    elif stage == "while saving a figure":
+        monkeypatch.setattr(matplotlib.figure.Figure, "savefig", lambda *a, **k: os.kill(os.getpid(), sig))
+    else:
+        sent = _ctrl_c_while_renaming(monkeypatch, ".res.partial-", sig)
+    code_, _, err = _run(["reproduce", "--config", quick_config, "--out", out, "--force"], capsys)
+    assert code_ == code and "Traceback" not in err
+    what = "terminated (SIGTERM)" if sig == signal.SIGTERM else "hung up (SIGHUP)"
+    assert err.splitlines()[-1] == f"smarthand: {what}; no partial output was kept"
+    if stage == "during the final renames":  # held until the new run is in place, whole
+        assert sent and {p.name for p in out.iterdir()} == EXPECTED_FILES
+    else:
+        assert _tree(out) == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["res"]  # no .partial, no .old
+
+
 # --- a real Ctrl-C (SIGINT) to a running `python -m smarthand reproduce` ---------------------------------
 
 
@@ -460,3 +713,21 @@ def test_sigint_to_a_running_reproduce(tmp_path):
         assert "interrupted" in err and "Traceback" not in err, err
     assert list(fresh.iterdir()) == []  # no output directory, no .partial directory
     assert sorted(p.name for p in kept.iterdir()) == ["res"] and _tree(kept / "res") == before
+
+
+def test_two_concurrent_runs_on_one_output_one_wins_the_other_keeps_its_results(tmp_path, quick_config):
+    # both exited 0 and the later silently replaced the earlier
+    procs = [_start(["reproduce", "--config", quick_config, "--out", "same"], tmp_path) for _ in range(2)]
+    results = [p.communicate(timeout=120) for p in procs]
+    codes = sorted(p.returncode for p in procs)
+    assert codes == [0, 1], results
+    ((_, loser_err),) = [r for p, r in zip(procs, results) if p.returncode == 1]
+    assert "Traceback" not in loser_err
+    assert loser_err.splitlines()[-1] == (
+        "smarthand: error: output 'same' appeared while this command ran; nothing was replaced, this run's results "
+        "are in 'same.1'"
+    )
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["same", "same.1"]
+    for out in (tmp_path / "same", tmp_path / "same.1"):
+        assert {p.name for p in out.iterdir()} == EXPECTED_FILES
+        assert json.loads((out / "metrics.json").read_text())["scenario"]["simulation"]["tf"] == 1.0

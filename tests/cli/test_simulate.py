@@ -3,6 +3,7 @@
 import json
 
 import numpy as np
+import pytest
 
 from smarthand.cli.main import main
 
@@ -47,3 +48,28 @@ def test_simulate_bad_dt_out(tmp_path, capsys):
     )
     assert code == 2
     assert "--dt-out must be in (0, 20] s, got -1.0" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("controller", "warned"),
+    [("lqr", ["LQR weight Q of finger 'index' is indefinite", "Riccati solution P(t) of finger 'index'"])]
+    + [("lqr_inf", ["LQR weight Q of finger 'index' is indefinite"]), ("pd", [])],
+)
+def test_simulate_prints_the_lqr_warnings_reproduce_prints(tmp_path, capsys, controller, warned):
+    from smarthand.analysis.study import run_study
+    from smarthand.models import load_scenario
+
+    cfg = tmp_path / "short.toml"
+    cfg.write_text("[simulation]\ntf = 2.0\n")
+    out = tmp_path / "run.csv"
+    argv = ["simulate", "--finger", "index", "--controller", controller, "--config", str(cfg), "--out", str(out)]
+    assert main(argv) == 0
+    warnings = [line for line in capsys.readouterr().err.splitlines() if line.startswith("smarthand: warning: ")]
+    assert len(warnings) == len(warned) and all(
+        w.startswith(f"smarthand: warning: {x}") for w, x in zip(warnings, warned)
+    )
+    record = json.loads((tmp_path / "run.csv.json").read_text())["warnings"]
+    assert [f"smarthand: warning: {w}" for w in record] == warnings
+    if controller == "lqr":  # the very lines of reproduce's study (one function computes them)
+        study = run_study(load_scenario(cfg), controllers=["lqr"], fingers=["index"], hybrid=False)
+        assert record == study.warnings

@@ -42,6 +42,7 @@ def test_robustness_writes_tables_summary_and_figures(tmp_path, capsys):
         "box_0.5s.png",
         "worst_1s.png",
         "worst_0.5s.png",
+        ".smarthand-output.json",  # what smarthand wrote there, for --force
     }
     rows = read_csv(out / "results.csv")
     assert len(rows) == 2 * 2 * 3 * 5  # durations x controllers x runs x joints (2 + 3)
@@ -95,6 +96,7 @@ def test_sweep_writes_heatmaps_and_the_best_point(tmp_path, capsys):
         "summary.md",
         "study.json",
         "heatmap_thumb.png",
+        ".smarthand-output.json",  # what smarthand wrote there, for --force
     }
     rows = read_csv(out / "results.csv")
     assert sorted({float(r["kp"]) for r in rows}) == pytest.approx([10.0, 100.0, 1000.0])
@@ -178,8 +180,78 @@ def test_unreachable_scheduler_is_a_clean_error(tmp_path, capsys):
     args += ["--config", short_config(tmp_path), "--scheduler", "tcp://127.0.0.1:9", "--out", str(out)]
     assert main(args) == 2
     err = capsys.readouterr().err
-    assert "`scheduler` 'tcp://127.0.0.1:9': cannot connect to a Dask scheduler" in err and not out.exists()
+    assert "--scheduler 'tcp://127.0.0.1:9': cannot connect to a Dask scheduler" in err and not out.exists()
     from smarthand.analysis.batches import run_batches
 
     with pytest.raises(SmarthandError, match=r"`scheduler` 'tcp://127\.0\.0\.1:9': cannot connect to a Dask scheduler"):
         run_batches([], dt=1e-3, scheduler="tcp://127.0.0.1:9")
+
+
+# --- sizes that exhaust the machine, and studies whose runs all fail (issue 11) --------------------------------------
+
+
+@pytest.mark.parametrize(
+    ("args", "match"),
+    [
+        # drew 1e9 plants and ended in an ArrayMemoryError traceback (7.45 GiB for the noise seeds alone)
+        (
+            ["robustness", "--n", "1000000000"],
+            r"^smarthand: error: --n 1000000000 \(4 controllers x 2 fingers x 1 durations\) gives 8000000000 runs, "
+            r"more than the 1000000 allowed \(the limit MAX_RUNS\)$",
+        ),
+        (
+            ["robustness", "--n", "100000"],
+            r"gives 800000 runs and 2000000 table rows, .*\(the limit MAX_STUDY_BYTES\)$",
+        ),
+        (
+            ["sweep", "--controller", "pid", "--x", "kp=1:100:100000000", "--y", "kd=1,2"],
+            r"^smarthand: error: --x must have at most 1000 values \(the limit MAX_AXIS_POINTS\), got 100000000$",
+        ),
+        (
+            ["sweep", "--controller", "pid", "--x", "kp=1:100:1000", "--y", "kd=1:100:1000"],
+            r"--x x --y = 1000 x 1000 points x 2 fingers gives 2000000 runs, more than the 1000000 allowed",
+        ),
+    ],
+)
+def test_studies_too_large_are_refused_under_a_memory_limit(tmp_path, args, match):
+    from limited import assert_refused, run_limited
+
+    proc = run_limited(["study", *args, "--out", str(tmp_path / "out")], cwd=tmp_path, timeout=60)
+    assert_refused(proc, match)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_step_too_long_for_the_controller_is_refused_naming_the_flag(tmp_path, capsys):
+    args = ["study", "robustness", "--n", "2", "--controllers", "pid_torque", "--fingers", "index", "--dt", "0.005"]
+    assert main([*args, "--config", short_config(tmp_path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith(
+        "smarthand: error: --dt: the RK4 step 0.005 s is too long for controller 'pid_torque' on finger 'index'"
+    )
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_study_in_which_every_run_fails_exits_1_and_says_why(tmp_path, capsys):
+    # a disturbance no actuator can hold (1e4 N m): every run diverges; the results are still written
+    out = tmp_path / "study"
+    cfg = short_config(tmp_path, "[conditions.disturbance]\nconstant = 10000.0\n")
+    code = main(["study", "robustness", "--n", "2", "--controllers", "pid,lqr", "--config", cfg, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert code == 1
+    lines = [line for line in err.splitlines() if line.startswith(("smarthand:", "  "))]  # not the progress bar
+    assert lines[0] == "smarthand: error: every run failed: 8 of 8 runs, by reason:"
+    assert [line.split(":")[0] for line in lines[1:]] == ["  pid/thumb", "  pid/index", "  lqr/thumb", "  lqr/index"]
+    assert all(": 2 runs: the simulation diverged at t = " in line for line in lines[1:])
+    assert {"results.csv", "study.json"} <= {p.name for p in out.iterdir()}
+    assert json.loads((out / "study.json").read_text())["failed_simulations"] == 8
+
+
+def test_a_sweeps_failed_points_are_printed_with_their_reasons(tmp_path, capsys):
+    out = tmp_path / "sweep"
+    cfg = short_config(tmp_path, "[conditions.control]\nrate = 100.0\n")
+    args = ["study", "sweep", "--controller", "pid", "--x", "kp=100", "--y", "kd=30,300", "--fingers", "thumb"]
+    assert main([*args, "--config", cfg, "--out", str(out)]) == 0
+    err = [line for line in capsys.readouterr().err.splitlines() if line.startswith(("smarthand:", "  "))]
+    assert err[0] == "smarthand: warning: some runs failed: 1 of 2 points, by reason:"
+    assert err[1].startswith("  thumb: 1 points: conditions.control.rate: 100 Hz is too slow for controller 'pid'")
+    assert read_csv(out / "summary.csv")[0]["failed_points"] == "1"

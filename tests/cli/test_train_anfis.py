@@ -1,5 +1,9 @@
 """``smarthand train-anfis``: a trained model that ``smarthand ik --model`` then uses."""
 
+import io
+import sys
+import time
+
 from smarthand.cli.main import main
 
 
@@ -57,3 +61,28 @@ def test_train_anfis_then_use_the_model(tmp_path, capsys):
     # and an existing file is not overwritten without --force
     assert main(["train-anfis", "--finger", "index", "--out", str(model)]) == 2
     assert "already exists; pass --force" in capsys.readouterr().err
+
+
+class _Terminal(io.StringIO):
+    """A stderr that says it is a terminal, recording what a progress bar draws."""
+
+    def isatty(self) -> bool:
+        return True
+
+
+def test_progress_is_quiet_in_a_pipe_and_rate_limited_on_a_terminal(tmp_path, capsys, monkeypatch):
+    from smarthand.cli.train_anfis import PROGRESS_INTERVAL
+
+    # piped (as pytest captures it): the final line only, no bar
+    assert main(["train-anfis", "--finger", "thumb", "--out", str(tmp_path / "piped.npz")]) == 0
+    captured = capsys.readouterr()
+    assert "training ANFIS" not in captured.err and "\r" not in captured.err and "saved to" in captured.out
+    # on a terminal: redrawn at most every PROGRESS_INTERVAL seconds, not once per epoch (100 for the thumb)
+    terminal = _Terminal()
+    monkeypatch.setattr(sys, "stderr", terminal)
+    start = time.perf_counter()
+    assert main(["train-anfis", "--finger", "thumb", "--out", str(tmp_path / "tty.npz")]) == 0
+    elapsed = time.perf_counter() - start
+    draws = terminal.getvalue().count("\r")
+    assert "training ANFIS (thumb)" in terminal.getvalue() and "100/100" in terminal.getvalue()
+    assert 1 <= draws <= elapsed / PROGRESS_INTERVAL + 3, (draws, elapsed)

@@ -201,3 +201,8 @@ def test_errors_name_the_argument():
         compiled_dynamics(3)(random_finger(2, np.random.default_rng(0)), [0, 0], [0, 0], g=9.81)
     with pytest.raises(SmarthandError, match="`prefix` must be an identifier starting with 'smarthand_'"):
         _cache.cached_module("other", {}, lambda: "")
+
+
+def test_no_module_is_keyed_for_more_than_five_links():
+    with pytest.raises(SmarthandError, match=r"^`n` must be at most 5 links \(the limit MAX_LINKS\), got 6$"):
+        cache_key_parts(6)

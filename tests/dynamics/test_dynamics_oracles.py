@@ -400,3 +400,30 @@ def test_derive_dynamics_needs_a_positive_integer():
 def test_format_equations_unknown_format():
     with pytest.raises(SmarthandError, match=r"`fmt` must be one of \['latex', 'text'\], got 'html'"):
         format_equations(2, fmt="html")
+
+
+def test_at_most_five_links_are_derived(tmp_path):
+    # 8 links took 32 s and 12 links grew to 23.6 GB: the derivation refuses more than MAX_LINKS before starting
+    # (run under an address-space limit, so that a regression cannot take the machine down)
+    from limited import refusals
+
+    got = refusals(
+        {"derive": "derive_dynamics(12)", "text": "format_equations(6)"},
+        cwd=tmp_path,
+        setup="from smarthand.dynamics.symbolic import derive_dynamics, format_equations",
+        timeout=60,
+    )
+    assert got == {
+        "derive": "`n` must be at most 5 links (the limit MAX_LINKS), got 12",
+        "text": "`n` must be at most 5 links (the limit MAX_LINKS), got 6",
+    }
+
+
+def test_five_links_derive_in_seconds():
+    # the largest finger allowed: measured 2.6 s for the derivation and its text on one core (8 links: 32 s)
+    import time
+
+    start = time.perf_counter()
+    d = derive_dynamics(5)
+    assert d.M.shape == (5, 5) and len(format_equations(5).splitlines()) > 20
+    assert time.perf_counter() - start < 60

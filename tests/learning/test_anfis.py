@@ -339,3 +339,33 @@ def test_importing_the_regressor_does_not_import_scikit_learn():
 def test_unknown_attribute_of_the_learning_modules(module):
     with pytest.raises(AttributeError, match=rf"^module '{module.__name__}' has no attribute 'NoSuchThing'$"):
         module.NoSuchThing  # noqa: B018
+
+
+# --- sizes bounded before anything is allocated (smarthand._limits) ----------------------------------------------
+
+
+def test_a_design_matrix_over_the_limit_is_refused_before_training(monkeypatch):
+    from smarthand import _limits
+
+    monkeypatch.setattr(_limits, "MAX_DESIGN_ENTRIES", 1000)
+    X = np.random.default_rng(0).uniform(size=(200, 2))  # 200 samples x 4 rules x 3 = 2400 entries
+    with pytest.raises(
+        SmarthandError,
+        match=r"^`X` has 200 samples: with 4 rules on 2 inputs the design matrix would hold 2\.4e\+03 entries, "
+        r"more than the 1e\+03 allowed \(the limit MAX_DESIGN_ENTRIES\): at most 83 samples$",
+    ):
+        ANFISRegressor(n_mfs=2).fit(X, X[:, 0])
+    assert ANFISRegressor(n_mfs=2, epochs=1).fit(X[:83], X[:83, 0]).n_iter_ == 1
+
+
+def test_epochs_are_bounded():
+    X, y = np.zeros((4, 2)) + np.arange(4)[:, None], np.arange(4.0)
+    with pytest.raises(
+        SmarthandError, match=r"^`epochs` must be at most 10000 \(the limit MAX_EPOCHS\), got 10000000$"
+    ):
+        # were the bound to regress, the callback stops the training after one epoch and the test fails at once
+        ANFISRegressor(epochs=10**7).fit(X, y, callback=lambda *args: True)
+
+
+def test_the_consequents_of_a_network():
+    assert anfis.consequent_count((16, 1)) == 48 and anfis.consequent_count((3, 2, 2)) == 48

@@ -141,3 +141,114 @@ def test_a_regressor_archive_is_the_documented_record(saved, fitted):
 def test_a_file_object_is_named_in_messages():
     with pytest.raises(SmarthandError, match=r"^`path` '<file object>' is not a readable smarthand-anfis file"):
         ANFISRegressor.load(io.BytesIO(b"junk"))
+
+
+# --- models that are not finite, and files too large: refused at load ------------------------------------------
+
+
+def _with(field, change):
+    def edit(arrays):
+        arrays[field] = change(arrays[field].copy())
+
+    return edit
+
+
+def _set(index, value):
+    def change(a):
+        a[index] = value
+        return a
+
+    return change
+
+
+@pytest.mark.parametrize(
+    ("edit", "match"),
+    [
+        (_with("coef", _set((1, 2), np.nan)), r"`coef` must be finite, got nan at index \(1, 2\)$"),
+        (_with("x_offset", _set(0, np.inf)), r"`x_offset` must be finite, got inf at index \(0,\)$"),
+        (_with("x_scale", _set(1, 0.0)), r"`x_scale` must be > 0 \(inputs are divided by it\), got 0\.0 at index 1$"),
+        (_with("x_scale", _set(0, -1.0)), r"`x_scale` must be > 0 .*got -1\.0 at index 0$"),
+        (
+            _with("premises", _set((2, 0), 0.0)),
+            r"`premises` column 0 \('a', a width\) must not be 0, got 0 at index \(2, 0\)$",
+        ),
+        # finite, yet every grade of input 0 vanishes (centres at 1e308): the normalisation is 0/0, NaN out
+        (
+            _with("premises", _set((slice(0, 3), 2), 1e308)),
+            r"`premises` give the network a non-finite output on its training range",
+        ),
+        (_with("coef", _set(slice(None), 1e308)), r"`coef` give the network a non-finite output on its training range"),
+    ],
+)
+def test_a_model_that_cannot_predict_finite_values_is_refused_at_load(saved, tmp_path, edit, match):
+    with np.load(saved) as data:
+        arrays = {k: data[k] for k in data.files}
+    edit(arrays)
+    bad = tmp_path / "bad.npz"
+    with open(bad, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.raises(SmarthandError, match=r"^`path` '.*bad\.npz' is corrupt: " + match.lstrip("^")):
+        ANFISRegressor.load(bad)
+
+
+def test_a_model_file_larger_than_the_limit_is_refused_unread(saved, tmp_path, monkeypatch):
+    from smarthand import _limits
+
+    monkeypatch.setattr(_limits, "MAX_MODEL_BYTES", saved.stat().st_size - 1)
+    with pytest.raises(SmarthandError, match=r"must hold at most \d+ bytes \(the limit MAX_MODEL_BYTES\), got \d+$"):
+        ANFISRegressor.load(saved)
+
+
+def test_a_compressed_archive_declaring_too_much_is_refused_before_decompressing(saved, tmp_path):
+    # 80 MB of zeros compress to 80 kB: the zip directory's declared sizes are checked, nothing is inflated
+    with np.load(saved) as data:
+        arrays = {k: data[k] for k in data.files}
+    bomb = tmp_path / "bomb.npz"
+    np.savez_compressed(bomb, **arrays, padding=np.zeros(10_000_000))
+    assert bomb.stat().st_size < 200_000
+    with pytest.raises(
+        SmarthandError, match=r"must declare at most 67108864 bytes of arrays \(the limit MAX_MODEL_BYTES\)"
+    ):
+        ANFISRegressor.load(bomb)
+
+
+def test_an_array_header_declaring_more_than_its_member_holds_is_refused(saved, tmp_path):
+    # numpy.load allocates what a member's header declares before reading it: a 10**12-entry header is corrupt
+    import zipfile
+
+    bad = tmp_path / "header.npz"
+    with zipfile.ZipFile(saved) as src, zipfile.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "coef.npy":
+                header = data[: data.index(b"}") + 1]
+                shape = header[header.index(b"(") : header.index(b")") + 1]
+                data = data.replace(shape, b"(1000000000000,)".ljust(len(shape)), 1)
+            dst.writestr(info, data)
+    with pytest.raises(
+        SmarthandError, match=r"is corrupt: `coef` declares shape \(1000000000000,\) \(8000000000000 bytes\)"
+    ):
+        ANFISRegressor.load(bad)
+
+
+def test_a_npy_file_is_refused_without_reading_its_array(tmp_path):
+    path = tmp_path / "array.npy"
+    np.save(path, np.zeros(3))
+    with pytest.raises(SmarthandError, match=r"is not a smarthand-anfis file: not an \.npz archive$"):
+        ANFISRegressor.load(path)
+
+
+def test_an_array_of_an_npy_version_not_written_by_numpy_savez_is_refused(saved, tmp_path):
+    # np.savez writes version 1.0 (2.0 for huge headers); the size of a 3.0 header is not checked, so it is refused
+    import zipfile
+
+    from numpy.lib import format as npy_format
+
+    member = io.BytesIO()
+    npy_format.write_array(member, np.zeros((6, 3)), version=(3, 0))
+    bad = tmp_path / "v3.npz"
+    with zipfile.ZipFile(saved) as src, zipfile.ZipFile(bad, "w") as dst:
+        for info in src.infolist():
+            dst.writestr(info, member.getvalue() if info.filename == "coef.npy" else src.read(info))
+    with pytest.raises(SmarthandError, match=r"is not a readable smarthand-anfis file \(\.npy version \(3, 0\)\)$"):
+        ANFISRegressor.load(bad)

@@ -201,3 +201,16 @@ def test_joint_limits_not_a_sequence_raises_smarthand_error():
     # `lengths=5` gets a message; `joint_limits=5` must too, not a bare TypeError
     with pytest.raises(SmarthandError, match=r"`joint_limits` must be a sequence of \(lower, upper\) pairs, got 5"):
         Finger(**_kwargs(joint_limits=5))
+
+
+# --- the links bound (smarthand._limits.MAX_LINKS) ---------------------------------------------------------------
+
+
+def test_a_finger_has_at_most_five_links():
+    five = Finger(**_kwargs(lengths=(0.01,) * 5, masses=(0.01,) * 5, inertias=(1e-6,) * 5, joint_limits=((0, 1),) * 5))
+    assert five.n_joints == 5
+    with pytest.raises(SmarthandError, match=r"^`lengths` must have at most 5 links \(the limit MAX_LINKS.*got 6$"):
+        Finger(**_kwargs(lengths=(0.01,) * 6, masses=(0.01,) * 6, inertias=(1e-6,) * 6, joint_limits=((0, 1),) * 6))
+    # refused by its length alone, before 100 000 entries are converted and checked one by one
+    with pytest.raises(SmarthandError, match=r"got 100000$"):
+        Finger(**_kwargs(lengths=[0.01] * 100_000))

@@ -181,3 +181,63 @@ def test_file_not_utf8_is_a_scenario_error(tmp_path):
     path.write_bytes("# r\xe9glages\nschema_version = 1\n".encode("latin-1"))
     with pytest.raises(ScenarioError, match=r"latin1\.toml"):
         load_scenario(path)
+
+
+# --- a scenario file is read with a size bound (smarthand._limits.MAX_SCENARIO_BYTES) ---------------------------
+
+
+def test_a_scenario_file_larger_than_the_limit_is_refused_unread(tmp_path):
+    big = tmp_path / "big.toml"
+    big.write_bytes(b"# padding\n" * (2**20 // 10 + 1))
+    with pytest.raises(ScenarioError) as info:
+        load_scenario(big)
+    assert info.value.errors == [
+        f"scenario file {str(big)!r} must hold at most 1048576 bytes (the limit MAX_SCENARIO_BYTES), got 1048580 bytes"
+    ]
+
+
+def _feed_forever(fifo, stop):
+    """Write to `fifo` until its reader closes it or `stop` is set: an endless file, like /dev/zero."""
+    import errno
+    import os
+    import time
+
+    deadline = time.monotonic() + 60
+    fd = None
+    while fd is None and not stop.is_set() and time.monotonic() < deadline:
+        try:
+            fd = os.open(fifo, os.O_WRONLY | os.O_NONBLOCK)
+        except OSError as exc:  # ENXIO: no reader yet
+            if exc.errno != errno.ENXIO:
+                raise
+            time.sleep(0.01)
+    if fd is None:
+        return
+    os.set_blocking(fd, True)
+    try:
+        while not stop.is_set():
+            os.write(fd, b"\0" * 65536)
+    except BrokenPipeError:
+        pass
+    finally:
+        os.close(fd)
+
+
+def test_an_endless_scenario_file_is_cut_off_under_a_memory_limit(tmp_path):
+    # `--config /dev/zero` read it whole and ended in a MemoryError; an endless FIFO stands in for the device
+    import os
+    import threading
+
+    from limited import assert_refused, run_limited
+
+    fifo = tmp_path / "endless.toml"
+    os.mkfifo(fifo)
+    stop = threading.Event()
+    writer = threading.Thread(target=_feed_forever, args=(str(fifo), stop), daemon=True)
+    writer.start()
+    try:
+        proc = run_limited(["equations", "--finger", "thumb", "--config", str(fifo)], cwd=tmp_path, timeout=60)
+    finally:
+        stop.set()
+        writer.join(timeout=10)
+    assert_refused(proc, r"scenario file '.*endless\.toml' must hold at most 1048576 bytes .*got more$")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import math
+import re
 
 import numpy as np
 import pytest
@@ -226,3 +227,146 @@ def test_indefinite_terminal_weight_message_does_not_suggest_a_switch_that_ignor
         scenario_from_dict({"controllers": {"lqr": {"allow_indefinite_q": True, "thumb": {"F": bad_f}}}})
     (msg,) = info.value.errors
     assert "allow_indefinite_q" not in msg
+
+
+# --- sizes that drive memory or time, and garbage with exit 0 (issue 11) -------------------------------------------
+
+
+def _consistent_finger(n: int) -> dict:
+    """A thumb table of `n` links, every list and matrix of the right size (the finger itself is valid)."""
+    eye = [[1.0 if i == j else 0.0 for j in range(2 * n)] for i in range(2 * n)]
+    return {
+        "fingers": {
+            "thumb": {
+                "lengths": [0.08 / n] * n,
+                "masses": [0.01] * n,
+                "inertias": [1e-6] * n,
+                "com": [0.04 / n] * n,
+                "joint_limits_deg": [[0.0, 90.0]] * n,
+                "initial_q": [0.0] * n,
+                "initial_dq": [0.0] * n,
+            }
+        },
+        "controllers": {
+            "pid_torque": {"thumb": {"kp": [0.1] * n, "ki": [0.1] * n, "kd": [0.01] * n}},
+            "lqr": {"thumb": {"Q": eye, "R": [row[:n] for row in eye[:n]], "F": eye}},
+        },
+    }
+
+
+def test_a_finger_of_more_than_five_links_is_refused_by_its_lengths_alone():
+    # a consistent 12-link finger used to validate, then its symbolic dynamics grew to 23.6 GB
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict(_consistent_finger(12))
+    assert info.value.errors == [
+        "fingers.thumb.lengths: must list at most 5 link lengths (the limit MAX_LINKS), got 12"
+    ]
+    # 100 000 entries (a 200 000 x 200 000 LQR placeholder): test_exhausting_sizes_are_refused_under_a_memory_limit
+
+
+def test_five_links_validate():
+    sc = scenario_from_dict(_consistent_finger(5))
+    assert sc.fingers["thumb"].finger.n_joints == 5
+
+
+def test_duplicate_controllers_are_refused():
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({"controllers": {"compare": ["pid", "lqr", "pid"]}})
+    assert info.value.errors == ["controllers.compare[2]: 'pid' is listed twice (also controllers.compare[0])"]
+
+
+@pytest.mark.parametrize("delay", [20.0, 100.0])
+def test_a_delay_not_shorter_than_the_motion_is_refused(delay):
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({"conditions": {"control": {"rate": 1000.0, "delay": delay}}})
+    assert info.value.errors == [
+        "conditions.control.delay: must be shorter than the motion, tf - t0 = 20 s (a command would reach the "
+        f"actuator after tf), got {delay:g} s"
+    ]
+    assert scenario_from_dict({"conditions": {"control": {"rate": 1000.0, "delay": 19.9}}}).conditions.control.delay
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        ({"n_train": 1}, r"ik\.anfis\.n_train: must be at least 96 for networks of 16 rules on 2 inputs .* got 1$"),
+        ({"n_train": 300, "n_mfs": [100, 1]}, r"ik\.anfis\.n_train: must be at least 600 .*got 300$"),
+        ({"n_train": 10**9}, r"ik\.anfis\.n_train: must be at most 1000000 \(the limit MAX_TRAINING_SAMPLES\)"),
+        ({"n_train": 10**23}, r"ik\.anfis\.n_train: must be at most 1000000 .*got 100000000000000000000000$"),
+        (
+            {"n_train": 500_000},
+            r"ik\.anfis\.n_train: must be at most 416666 .* n_train x 48, may hold 2e\+07 entries "
+            r"\(the limit MAX_DESIGN_ENTRIES\), got 500000$",
+        ),
+        ({"epochs": 10**6}, r"ik\.anfis\.epochs: must be at most 10000 \(the limit MAX_EPOCHS\), got 1000000$"),
+        ({"n_mfs": [10**9, 1]}, r"ik\.anfis\.n_mfs\[0\]: must be at most 4096 \(the limit MAX_ANFIS_RULES\)"),
+    ],
+)
+def test_anfis_training_sets_are_bounded_both_ways(options, match):
+    with pytest.raises(ScenarioError) as info:
+        scenario_from_dict({"ik": {"anfis": options}})
+    assert len(info.value.errors) == 1 and re.search(match, info.value.errors[0]), info.value.errors
+
+
+@pytest.mark.parametrize(
+    ("data", "key"),
+    [
+        ({"ik": {"ga": {"popsize": 10**6}}}, r"ik\.ga\.popsize: must be at most 1000 \(the limit MAX_POPSIZE\)"),
+        ({"ik": {"ga": {"maxiter": 10**9}}}, r"ik\.ga\.maxiter: must be at most 10000 \(the limit MAX_GENERATIONS\)"),
+        ({"controllers": {"pid_ga": {"popsize": 10**6}}}, r"controllers\.pid_ga\.popsize: must be at most 1000"),
+        ({"controllers": {"pid_ga": {"maxiter": 10**9}}}, r"controllers\.pid_ga\.maxiter: must be at most 10000"),
+    ],
+)
+def test_differential_evolution_budgets_are_bounded(data, key):
+    with pytest.raises(ScenarioError, match=key):
+        scenario_from_dict(data)
+
+
+def _toml_list(values) -> str:
+    return "[" + ", ".join(_toml_list(v) if isinstance(v, list) else repr(float(v)) for v in values) + "]"
+
+
+def _toml(table: dict, prefix: str = "") -> str:
+    scalars = {k: v for k, v in table.items() if not isinstance(v, dict)}
+    lines = [f"[{prefix}]"] if prefix and scalars else []
+    lines += [f"{k} = {_toml_list(v) if isinstance(v, list) else v}" for k, v in scalars.items()]
+    for k, v in table.items():
+        if isinstance(v, dict):
+            lines.append(_toml(v, f"{prefix}.{k}" if prefix else k))
+    return "\n".join(lines)
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "command", "match"),
+    [
+        # 12 links: the old code derived the dynamics to 23.6 GB (8 links: 32 s)
+        ("links12", None, ["equations", "--finger", "thumb"], r"fingers\.thumb\.lengths: .* got 12$"),
+        (
+            "links1e5",
+            "[fingers.thumb]\nlengths = [" + "0.001, " * 99_999 + "0.001]\n",
+            ["equations", "--finger", "thumb"],
+            r"got 100000$",
+        ),
+        (
+            "n_train1e9",
+            "[ik.anfis]\nn_train = 1000000000\n",
+            ["train-anfis", "--finger", "thumb"],
+            r"ik\.anfis\.n_train: must be at most 1000000",
+        ),
+        (
+            "n_train24",
+            "[ik.anfis]\nn_train = 100000000000000000000000\n",
+            ["train-anfis", "--finger", "thumb"],
+            r"ik\.anfis\.n_train: must be at most 1000000 .*got 100000000000000000000000$",
+        ),
+    ],
+)
+def test_exhausting_sizes_are_refused_under_a_memory_limit(tmp_path, name, text, command, match):
+    from limited import assert_refused, run_limited
+
+    cfg = tmp_path / f"{name}.toml"
+    cfg.write_text(text if text is not None else _toml(_consistent_finger(12)), encoding="utf-8")
+    out = ["--out", str(tmp_path / "m.npz")] if command[0] == "train-anfis" else []
+    proc = run_limited([*command, "--config", str(cfg), *out], cwd=tmp_path, timeout=60)
+    assert_refused(proc, match)
+    assert sorted(p.name for p in tmp_path.iterdir()) == [cfg.name]

@@ -164,3 +164,53 @@ def test_simulator_conserves_energy_without_torque(paper, finger, g):
     scale = kinetic_energy(f, q0, dq0) + abs(potential_energy(f, q0, g=g))
     assert res.success
     assert np.max(np.abs(energy - energy[0])) / scale < 1e-8
+
+
+# --- the SciPy route's work and memory are bounded (smarthand._limits) ----------------------------------------------
+
+
+def test_a_disturbance_too_fast_for_the_adaptive_route_is_refused(short_paper):
+    # 1000 Hz over 20 s ran for more than 300 s without progress; refused at once, naming the key and the limit
+    import dataclasses
+
+    from smarthand.models.conditions import Conditions, Disturbance
+
+    fast = dataclasses.replace(
+        short_paper, conditions=Conditions(disturbance=Disturbance(amplitude=1e-3, frequency=1000.0))
+    )
+    with pytest.raises(
+        SmarthandError,
+        match=r"^conditions\.disturbance\.frequency: 1000 Hz makes 4000 periods over the 4 s motion; the adaptive "
+        r"SciPy route resolves at most 2000 \(the limit MAX_ADAPTIVE_DISTURBANCE_PERIODS; .*so at most 500 Hz: use "
+        r"the compiled engine with a step of at most 0\.0001 s, or a lower frequency$",
+    ):
+        simulate_scenario(fast, "thumb", "pid")
+
+
+def test_a_run_over_the_evaluation_budget_stops_and_says_so(short_paper, monkeypatch):
+    from smarthand import _limits
+
+    full = simulate_scenario(short_paper, "thumb", "pid")
+    monkeypatch.setattr(_limits, "MAX_ADAPTIVE_EVALUATIONS", 1000)
+    res = simulate_scenario(short_paper, "thumb", "pid")
+    assert not res.success and 1000 < res.nfev < 1100 < full.nfev
+    assert re.match(
+        r"stopped at t = 0\.\d+ s after \d+ evaluations of the closed loop, more than the 1000 allowed \(the limit "
+        r"MAX_ADAPTIVE_EVALUATIONS\)",
+        res.message,
+    )
+    m = len(res.t)
+    assert 0 < m < len(full.t) and res.q.shape == (m, 2)
+    np.testing.assert_array_equal(res.q, full.q[:m])  # what was integrated is the full run's, sample for sample
+
+
+def test_output_samples_over_the_memory_limit_are_refused(short_paper, monkeypatch):
+    from smarthand import _limits
+
+    monkeypatch.setattr(_limits, "MAX_RUN_BYTES", 10**6)  # 2900 samples of a two-joint finger (344 bytes each)
+    with pytest.raises(
+        SmarthandError,
+        match=r"^`dt_out` = 0\.001 s gives 4002 output samples, which would need about .* GiB on the SciPy route, "
+        r"more than the 0\.000931323 GiB allowed \(the limit MAX_RUN_BYTES\): at least 0\.00138 s$",
+    ):
+        simulate_scenario(short_paper, "thumb", "pid", dt_out=1e-3)

@@ -124,6 +124,30 @@ def test_batch_equals_single_runs(short_paper, refs):
     np.testing.assert_array_equal(res.metric("rms_error_rad")[:, 0], res.values[:, 2, 0])
 
 
+def test_a_batch_metric_is_labelled_by_run_and_joint(short_paper):
+    runs = [BatchRun(short_paper, f, c) for f in FINGERS for c in ("pid", "lqr_inf")]
+    batch = simulate_batch(runs, dt=2e-3)
+    rms = batch.metric("rms_error_rad")
+    assert rms.keys == ("pid/thumb", "lqr_inf/thumb", "pid/index", "lqr_inf/index") and rms.joints == ("q1", "q2", "q3")
+    # by key: the run's joints only, no NaN for the thumb's missing third joint
+    assert rms["pid/thumb"].shape == (2,) and np.isfinite(rms["pid/thumb"]).all()
+    np.testing.assert_array_equal(rms["lqr_inf/index"], batch.metrics(3).rms_error_rad)
+    assert dict(rms.items()).keys() == rms.as_dict().keys() == set(rms.keys)
+    # array access as before: (R, n_max), NaN-padded, read-only
+    assert rms.shape == (4, 3) and np.asarray(rms).shape == (4, 3) and np.isnan(rms[0, 2])
+    np.testing.assert_array_equal(np.asarray(rms), batch.values[:, 2, :])
+    with pytest.raises(ValueError):
+        rms.values[0, 0] = 0.0
+    text = repr(rms)
+    assert text.splitlines()[0] == "rms_error_rad:" and "pid/thumb" in text and "q3" in text
+    with pytest.raises(SmarthandError, match=r"`key` 'pd/thumb' names no run of the batch"):
+        rms["pd/thumb"]
+    twice = simulate_batch([runs[0], runs[0]], dt=2e-3).metric("overshoot_pct")
+    with pytest.raises(SmarthandError, match=r"`key` 'pid/thumb' names runs \[0, 1\] of the batch"):
+        twice["pid/thumb"]
+    assert [k for k, _ in twice.items()] == ["pid/thumb", "pid/thumb"]
+
+
 def test_batch_without_trajectories_and_in_chunks(short_paper):
     runs = perturbed_runs(short_paper, "thumb", "lqr", count=6, rel_std=0.2, rng=3)
     runs += perturbed_runs(short_paper, "index", "pid", count=3, rel_std=0.2, rng=4)

@@ -25,6 +25,7 @@ ones (:math:`e^{\sigma \xi}`) as in `perturbed_runs`.
 from __future__ import annotations
 
 import math
+import re
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
@@ -32,6 +33,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 from smarthand.analysis._checks import choice, positive_int
 from smarthand.analysis.batches import merge_batches, run_batches
@@ -41,15 +43,21 @@ from smarthand.control.controllers import compiled_controllers
 from smarthand.dynamics.codegen import dynamics_parameters
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import Scenario
+from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.models.scenario_validation import MAX_ABS_TIME
 from smarthand.simulation import BatchRun, SimulationResult, simulate_compiled
+from smarthand.simulation.grid import control_step
+from smarthand.simulation.preparation import closed_loop_errors
 
 __all__ = [
     "PLANT_PARAMETERS",
     "Perturbation",
     "RobustnessResult",
     "WorstRun",
+    "check_closed_loops",
+    "check_robustness_study",
+    "check_study_size",
+    "failure_reasons",
     "perturbed_plants",
     "perturbed_runs",
     "robustness_study",
@@ -61,6 +69,120 @@ __all__ = [
 PLANT_PARAMETERS = ("length", "mass", "inertia", "com")
 
 _DISTRIBUTIONS = ("lognormal", "uniform")
+
+#: Estimated memory of a study, per run (its BatchRun, plant, conditions and batch entry; measured 1.7 kB) [bytes]
+BYTES_PER_RUN = 2048
+#: and per row of its table (one per run and joint, with its summary and CSV line; measured 0.7 kB) [bytes].
+BYTES_PER_ROW = 768
+
+
+def check_study_size(runs: int, rows: int, what: str, *, per_run: int = BYTES_PER_RUN) -> None:
+    """Refuse a study of `runs` closed loops and a table of `rows` rows, before any of them is built.
+
+    Parameters
+    ----------
+    runs : int
+        Closed loops, at most `smarthand._limits.MAX_RUNS`.
+    rows : int
+        Rows of the table (one per run and joint).
+    what : str
+        The request, as messages name it (e.g. ``"`n` = 1000 (4 controllers x 2 fingers x 1 durations)"``).
+    per_run : int
+        Estimated bytes per run besides its rows (a sweep's runs carry a scenario each) [bytes].
+
+    Raises
+    ------
+    SmarthandError
+        If the runs exceed `MAX_RUNS` or the estimated memory ``runs x per_run + rows x BYTES_PER_ROW``
+        exceeds `smarthand._limits.MAX_STUDY_BYTES`.
+    """
+    if runs > _limits.MAX_RUNS:
+        raise SmarthandError(f"{what} gives {runs} runs, more than the {_limits.MAX_RUNS} allowed (the limit MAX_RUNS)")
+    need = runs * per_run + rows * BYTES_PER_ROW
+    if need > _limits.MAX_STUDY_BYTES:
+        raise SmarthandError(
+            f"{what} gives {runs} runs and {rows} table rows, which would need about {need / 2**30:.3g} GiB, more "
+            f"than the {_limits.MAX_STUDY_BYTES / 2**30:g} GiB allowed (the limit MAX_STUDY_BYTES)"
+        )
+
+
+def check_closed_loops(
+    scenarios: Sequence[Scenario],
+    controllers: Sequence[str],
+    fingers: Sequence[str],
+    *,
+    dt: float,
+    step_name: str = "`dt`",
+) -> None:
+    """Refuse runs that would report garbage (`smarthand.simulation.preparation.closed_loop_errors`).
+
+    Parameters
+    ----------
+    scenarios : sequence of Scenario
+        Each with its conditions (a study's durations).
+    controllers, fingers : sequence of str
+        Every pair is checked on every scenario.
+    dt : float
+        Largest RK4 step [s].
+    step_name : str
+        How messages name the step.
+
+    Raises
+    ------
+    ScenarioError
+        Listing every distinct problem.
+    """
+    errors: list[str] = []
+    for sc in scenarios:
+        step = control_step(dt, sc.conditions, sc.dt_out, False)
+        for ctrl in controllers:
+            for name in fingers:
+                for e in closed_loop_errors(sc, name, ctrl, conditions=sc.conditions, step=step, step_name=step_name):
+                    if e not in errors:
+                        errors.append(e)
+    if errors:
+        raise ScenarioError(errors)
+
+
+def check_robustness_study(
+    scenario: Scenario,
+    *,
+    n: int,
+    controllers: Sequence[str],
+    fingers: Sequence[str],
+    durations: Sequence[float],
+    dt: float,
+    names: Mapping[str, str] | None = None,
+) -> None:
+    """Refuse, before any work, a study too large (`check_study_size`) or whose runs would report garbage.
+
+    ``pid_ga`` is checked only if the scenario carries its tuned gains (`robustness_study` checks it once tuned).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    n : int
+        Plants.
+    controllers, fingers : sequence of str
+        Checked names.
+    durations : sequence of float
+        Motion durations [s].
+    dt : float
+        Largest RK4 step [s].
+    names : mapping of str to str, optional
+        How messages name ``n`` and ``dt`` (default ``"`n`"``, ``"`dt`"``; the command line's ``"--n"``, ``"--dt"``).
+    """
+    names = {"n": "`n`", "dt": "`dt`", **(names or {})}
+    scaled = [time_scaled(scenario, d) for d in durations]
+    joints = sum(scenario.fingers[f].finger.n_joints for f in fingers)
+    check_study_size(
+        n * len(controllers) * len(fingers) * len(scaled),
+        n * len(controllers) * len(scaled) * joints,
+        f"{names['n']}{' ' if names['n'].startswith('--') else ' = '}{n} "
+        f"({len(controllers)} controllers x {len(fingers)} fingers x {len(scaled)} durations)",
+    )
+    ready = [c for c in controllers if c != "pid_ga" or all(f in scenario.tuned_pid for f in fingers)]
+    check_closed_loops(scaled, ready, fingers, dt=dt, step_name=names["dt"])
 
 
 @dataclass(frozen=True)
@@ -144,6 +266,36 @@ class WorstRun:
     result: SimulationResult
 
 
+def failure_reasons(table: Table) -> list[tuple[str, str, int, str]]:
+    """The failed runs of a study's or sweep's table, grouped by what they are and why, most frequent first.
+
+    Runs are told apart by the numbers in their messages (a divergence's time and value): a reason is the
+    message with every number replaced by ``#`` (not the joint of ``tau_1``).
+
+    Parameters
+    ----------
+    table : Table
+        One row per run and joint, with ``joint``, ``success`` and ``message`` columns, and ``controller``
+        and ``finger`` where it has them.
+
+    Returns
+    -------
+    list of (str, str, int, str)
+        ``(label, reason, runs, first message)`` per group, where `label` is ``"controller/finger"`` (or the
+        finger) and `runs` counts the runs of the group.
+    """
+    first = np.flatnonzero(table["joint"] == 1)
+    labels = [table[c][first] for c in ("controller", "finger") if c in table.columns]
+    groups: dict[tuple[str, str], list[str]] = {}
+    for j, i in enumerate(first):
+        if table["success"][i]:
+            continue
+        message = str(table["message"][i])
+        label = "/".join(str(col[j]) for col in labels)
+        groups.setdefault((label, re.sub(r"(?<![\w.])-?\d+(\.\d+)?(e[-+]?\d+)?", "#", message)), []).append(message)
+    return sorted(((k[0], k[1], len(v), v[0]) for k, v in groups.items()), key=lambda g: -g[2])
+
+
 def time_scaled(scenario: Scenario, duration: float) -> Scenario:
     """The scenario with its motion (and the controller horizon) lasting `duration` [s]: ``tf = t0 + duration``.
 
@@ -212,6 +364,8 @@ def perturbed_plants(
         The factors, by plant, parameter (order `PLANT_PARAMETERS`) and link.
     """
     positive_int(n, "n")
+    if n > _limits.MAX_RUNS:
+        raise SmarthandError(f"`n` must be at most {_limits.MAX_RUNS} plants (the limit MAX_RUNS), got {n}")
     if distribution not in _DISTRIBUTIONS:
         raise SmarthandError(f"`distribution` must be one of {list(_DISTRIBUTIONS)}, got {distribution!r}")
     if not isinstance(spread, Mapping) or not spread or set(spread) - set(PLANT_PARAMETERS):
@@ -325,6 +479,7 @@ def robustness_study(
     perturbation = perturbation or Perturbation()
     if not isinstance(perturbation, Perturbation):
         raise SmarthandError(f"`perturbation` must be a Perturbation or None, got {type(perturbation).__name__}")
+    check_robustness_study(scenario, n=n, controllers=controllers, fingers=fingers, durations=list(scenarios), dt=dt)
     rng = _generator(seed)
     seeds = rng.integers(0, 2**32, size=n, dtype=np.int64)
     spread = {p: getattr(perturbation, p) for p in PLANT_PARAMETERS}
@@ -339,6 +494,7 @@ def robustness_study(
         # tuned here, once per duration: the runs carry the tuned gains (Dask workers need not tune again)
         scenarios = {d: tune_scenario(sc, fingers) for d, sc in scenarios.items()}
         gains = {d: {f: _gains_record(sc.tuned_pid[f]) for f in fingers} for d, sc in scenarios.items()}
+        check_closed_loops(list(scenarios.values()), ["pid_ga"], fingers, dt=dt)
     items, meta = [], []
     for d, sc in scenarios.items():
         for ctrl in controllers:
@@ -453,6 +609,8 @@ def perturbed_runs(
     list of BatchRun
     """
     positive_int(count, "count")
+    if count > _limits.MAX_RUNS:
+        raise SmarthandError(f"`count` must be at most {_limits.MAX_RUNS} runs (the limit MAX_RUNS), got {count}")
     if not (isinstance(rel_std, (int, float)) and 0 <= rel_std < math.inf):
         raise SmarthandError(f"`rel_std` must be a number >= 0, got {rel_std!r}")
     if finger_name not in scenario.fingers:

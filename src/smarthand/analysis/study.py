@@ -19,7 +19,15 @@ from smarthand.simulation.metrics import Metrics, tracking_metrics
 #: Simulation routes of a study: the compiled fixed-step engine, or the adaptive SciPy reference.
 ENGINES = ("compiled", "scipy")
 
-__all__ = ["ENGINES", "SimulationFailedError", "StudyResult", "run_study", "weight_checks"]
+__all__ = [
+    "ENGINES",
+    "SimulationFailedError",
+    "StudyResult",
+    "lqr_warnings",
+    "riccati_checks",
+    "run_study",
+    "weight_checks",
+]
 
 
 class SimulationFailedError(SmarthandError):
@@ -49,13 +57,15 @@ class StudyResult:
     warnings: list[str] = field(default_factory=list)
 
 
-def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
+def weight_checks(scenario: Scenario, fingers: Sequence[str] | None = None) -> tuple[dict, list[str]]:
     """Definiteness of every LQR weight of `scenario`, and the warnings it calls for.
 
     Parameters
     ----------
     scenario : Scenario
         Its ``lqr`` weights, one set per finger, are checked.
+    fingers : sequence of str, optional
+        The fingers to check; default every finger with LQR weights.
 
     Returns
     -------
@@ -68,6 +78,8 @@ def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
     out: dict = {}
     warnings: list[str] = []
     for name, w in scenario.lqr.items():
+        if fingers is not None and name not in fingers:
+            continue
         out[name] = {}
         for key, M in (("Q", w.Q), ("R", w.R), ("F", w.F)):
             lam = np.linalg.eigvalsh(M)
@@ -79,6 +91,73 @@ def weight_checks(scenario: Scenario) -> tuple[dict, list[str]]:
                 "run anyway because controllers.lqr.allow_indefinite_q = true"
             )
     return out, warnings
+
+
+def riccati_checks(scenario: Scenario, fingers: Sequence[str], *, engine: str = "compiled") -> tuple[dict, list[str]]:
+    """Symmetry and semidefiniteness of each finger's finite-time LQR solution P(t), and the warnings it calls for.
+
+    The solutions are those the ``lqr`` controller runs with (memoised: `smarthand.control.gains.lqr_riccati`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    fingers : sequence of str
+        Keys of ``scenario.fingers``.
+    engine : {"compiled", "scipy"}
+        The route the runs take: ``"compiled"`` solves with the fast solver, ``"scipy"`` with DOP853.
+
+    Returns
+    -------
+    checks : dict
+        ``finger -> {"success", "max_asymmetry", "min_eigenvalue_P", "P_positive_semidefinite"}``.
+    warnings : list of str
+        One per finger whose P(t), solved, is not positive semidefinite (a failed solution is refused by
+        the controller itself).
+    """
+    out: dict = {}
+    warnings: list[str] = []
+    for name in fingers:
+        ric = lqr_riccati(scenario, name, solver="fast" if engine == "compiled" else "dop853")
+        out[name] = {
+            "success": ric.success,
+            "max_asymmetry": ric.max_asymmetry,
+            "min_eigenvalue_P": ric.min_eigenvalue,
+            "P_positive_semidefinite": ric.positive_semidefinite,
+        }
+        if ric.success and not ric.positive_semidefinite:
+            warnings.append(
+                f"Riccati solution P(t) of finger {name!r} is not positive semidefinite "
+                f"(smallest eigenvalue {ric.min_eigenvalue:.4g})"
+            )
+    return out, warnings
+
+
+def lqr_warnings(scenario: Scenario, controllers: Sequence[str], fingers: Sequence[str], *, engine: str) -> list[str]:
+    """What a user should know before LQR runs start: an indefinite weight ``Q``, a P(t) not semidefinite.
+
+    The warnings of `weight_checks` for the fingers under an LQR (``lqr``, ``lqr_inf``), and those of
+    `riccati_checks` for the fingers under the finite-time LQR.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    controllers : sequence of str
+        The controllers that run (the hybrid runs use ``lqr``).
+    fingers : sequence of str
+        Keys of ``scenario.fingers``.
+    engine : {"compiled", "scipy"}
+        The route of the runs (which Riccati solver they use).
+
+    Returns
+    -------
+    list of str
+    """
+    warnings: list[str] = []
+    if any(c in ("lqr", "lqr_inf") for c in controllers):
+        warnings += weight_checks(scenario, fingers)[1]
+    if "lqr" in controllers:
+        warnings += riccati_checks(scenario, fingers, engine=engine)[1]
+    return warnings
 
 
 def run_study(
@@ -125,21 +204,10 @@ def run_study(
     if "pid_ga" in controllers:
         scenario = tune_scenario(scenario, fingers)
     weights, warnings = weight_checks(scenario)
-    riccati = {}
-    for name in fingers:
-        if "lqr" in controllers:
-            ric = lqr_riccati(scenario, name, solver="fast" if engine == "compiled" else "dop853")
-            riccati[name] = {
-                "success": ric.success,
-                "max_asymmetry": ric.max_asymmetry,
-                "min_eigenvalue_P": ric.min_eigenvalue,
-                "P_positive_semidefinite": ric.positive_semidefinite,
-            }
-            if not ric.positive_semidefinite:
-                warnings.append(
-                    f"Riccati solution P(t) of finger {name!r} is not positive semidefinite "
-                    f"(smallest eigenvalue {ric.min_eigenvalue:.4g})"
-                )
+    riccati: dict = {}
+    if "lqr" in controllers:
+        riccati, riccati_warnings = riccati_checks(scenario, fingers, engine=engine)
+        warnings += riccati_warnings
     runs: dict[str, SimulationResult] = {}
     metrics: dict[str, Metrics] = {}
     plan = []

@@ -8,6 +8,10 @@ batches (`smarthand.analysis.batches.run_batches`). Its cost per grid point
 and finger is the integral of the squared tracking error,
 :math:`\sum_j \int e_j^2\,dt` [rad^2 s]; `best_points` finds, per finger,
 the point where it is least.
+
+A point whose gains the control rate or the RK4 step cannot follow
+(`smarthand.simulation.preparation.sampling_errors`) is not run: it fails, with that reason as its message,
+and `smarthand.analysis.robustness.failure_reasons` groups the failed points by reason.
 """
 
 from __future__ import annotations
@@ -20,16 +24,23 @@ from dataclasses import dataclass, replace
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 from smarthand.analysis._checks import choice
 from smarthand.analysis.batches import merge_batches, run_batches
+from smarthand.analysis.robustness import BYTES_PER_RUN, check_study_size
 from smarthand.analysis.tables import Table, metric_columns
 from smarthand.analysis.tuning import integral_squared_error
-from smarthand.models.scenario import JointGains, LQRWeights, PIDGains, Scenario
+from smarthand.models.scenario import JointGains, LQRWeights, PIDGains, Scenario, ScenarioError
 from smarthand.simulation import BatchRun
+from smarthand.simulation.grid import control_step
 from smarthand.simulation.metrics import METRIC_NAMES
+from smarthand.simulation.preparation import condition_errors, sampling_errors
 
 __all__ = ["SWEEP_PARAMETERS", "SweepResult", "best_points", "gain_sweep"]
+
+#: Estimated memory of a sweep's run besides its rows [bytes]: each carries a scenario of its own (measured 5 kB).
+BYTES_PER_POINT = BYTES_PER_RUN + 4096
 
 #: Parameters a sweep can vary, per controller.
 SWEEP_PARAMETERS = {
@@ -128,6 +139,11 @@ def gain_sweep(
     for label, (name, vals) in (("x", x), ("y", y)):
         if name not in allowed:
             raise SmarthandError(f"`{label}` parameter of {controller!r} must be one of {list(allowed)}, got {name!r}")
+        if np.ndim(vals) == 1 and len(vals) > _limits.MAX_AXIS_POINTS:
+            raise SmarthandError(
+                f"`{label}` must hold at most {_limits.MAX_AXIS_POINTS} values (the limit MAX_AXIS_POINTS), "
+                f"got {len(vals)}"
+            )
         vals = np.asarray(vals, dtype=float)
         if vals.ndim != 1 or len(vals) < 1 or not np.all(np.isfinite(vals) & (vals > 0)):
             raise SmarthandError(f"`{label}` values must be a list of positive numbers, got {vals.tolist()!r}")
@@ -136,23 +152,48 @@ def gain_sweep(
         raise SmarthandError(f"`x` and `y` must be two different parameters, got {axes[0][0]!r} twice")
     fingers = choice(fingers or list(scenario.fingers), list(scenario.fingers), "fingers")
     (xn, xv), (yn, yv) = axes
+    points = len(xv) * len(yv)
+    joints = sum(scenario.fingers[f].finger.n_joints for f in fingers)
+    check_study_size(
+        points * len(fingers),
+        points * joints,
+        f"`x` x `y` = {len(xv)} x {len(yv)} points x {len(fingers)} fingers",
+        per_run=BYTES_PER_POINT,
+    )
+    step = control_step(dt, scenario.conditions, scenario.dt_out, False)
+    shared = condition_errors(scenario, conditions=scenario.conditions, step=step)
+    if shared:  # the same for every point: the sweep as a whole is refused
+        raise ScenarioError(shared)
     items, meta = [], []
     for name in fingers:
         for iy, vy in enumerate(yv):
             for ix, vx in enumerate(xv):
                 values = {"q_scale": 1.0, "r_scale": 1.0} if controller in ("lqr", "lqr_inf") else {}
                 values.update({xn: float(vx), yn: float(vy)})
-                items.append(BatchRun(_with_parameters(scenario, controller, name, values), name, controller))
-                meta.append((name, ix, iy))
-    batch = merge_batches(run_batches(items, dt=dt, scheduler=scheduler, chunk_size=chunk_size, progress=progress))
+                sc = _with_parameters(scenario, controller, name, values)
+                refused = sampling_errors(sc, name, controller, conditions=sc.conditions, step=step)
+                # a point the rate or step cannot follow is not run: it fails with the reason
+                meta.append((name, ix, iy, None if refused else len(items), "; ".join(refused)))
+                if not refused:
+                    items.append(BatchRun(sc, name, controller))
+    batch = (
+        merge_batches(run_batches(items, dt=dt, scheduler=scheduler, chunk_size=chunk_size, progress=progress))
+        if items
+        else None  # every point refused
+    )
+    if progress is not None and len(items) < len(meta):
+        progress(len(meta) - len(items))  # the points refused count as done
     span = scenario.tf - scenario.t0
     cost = {name: np.full((len(yv), len(xv)), np.nan) for name in fingers}
     tables = []
-    for r, (name, ix, iy) in enumerate(meta):
+    for name, ix, iy, r, reason in meta:
         k = scenario.fingers[name].finger.n_joints
-        if batch.success[r]:
-            cost[name][iy, ix] = float(integral_squared_error(batch.values[r, _RMS, :k], span))
-        cols = metric_columns(batch, slice(r, r + 1), k)
+        if r is None:
+            cols = _refused_columns(reason, k)
+        else:
+            if batch.success[r]:
+                cost[name][iy, ix] = float(integral_squared_error(batch.values[r, _RMS, :k], span))
+            cols = metric_columns(batch, slice(r, r + 1), k)
         tables.append(
             Table(
                 {
@@ -172,6 +213,15 @@ def gain_sweep(
         controller=controller,
         elapsed_s=time.perf_counter() - start,
     )
+
+
+def _refused_columns(reason: str, k: int) -> dict[str, np.ndarray]:
+    """The columns of `metric_columns` for a point that was not run: NaN metrics, failed, with the reason."""
+    cols: dict[str, np.ndarray] = {name: np.full(k, np.nan) for name in METRIC_NAMES}
+    cols["success"] = np.zeros(k, dtype=bool)
+    cols["message"] = np.full(k, reason, dtype=object)
+    cols["joint"] = np.arange(1, k + 1)
+    return cols
 
 
 def best_points(result: SweepResult) -> Table:

@@ -13,10 +13,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand._validation import SmarthandError
 from smarthand.simulation.compiled import BatchResult
 from smarthand.simulation.metrics import METRIC_NAMES
 
-__all__ = ["SUMMARY_METRICS", "Table", "metric_columns", "summarize", "worst_joint"]
+__all__ = ["SUMMARY_METRICS", "Summary", "SummaryColumn", "Table", "metric_columns", "summarize", "worst_joint"]
 
 #: Metrics summarized and plotted (the worst joint of each run).
 SUMMARY_METRICS = ("overshoot_pct", "settling_time_s", "rms_error_rad", "final_error_rad", "peak_torque_Nm")
@@ -68,6 +69,94 @@ class Table:
         Table
         """
         return Table({k: np.concatenate([t.columns[k] for t in tables]) for k in tables[0].columns})
+
+
+def _plain(value):
+    return value.item() if isinstance(value, np.generic) else value
+
+
+@dataclass(frozen=True, eq=False)
+class SummaryColumn:
+    """One column of a `Summary`, labelled by the group of each row.
+
+    Array access stays: ``np.asarray(c)``, ``c[i]`` and iteration are those of `values`. By group,
+    ``c[2.0, "pid", "index"]`` (the values of the summary's `by` columns, in order; a single value when
+    it has one) is that group's entry; `as_dict` maps every group to its entry.
+
+    Attributes
+    ----------
+    name : str
+        The column, e.g. ``"rms_error_rad_median"``.
+    by : tuple of str
+        The columns that define a group.
+    groups : tuple of tuple
+        Each row's group: its values of `by`.
+    values : ndarray, shape (groups,)
+    """
+
+    name: str
+    by: tuple[str, ...]
+    groups: tuple[tuple, ...]
+    values: NDArray
+
+    def __array__(self, dtype=None, copy=None) -> NDArray:
+        if copy:
+            return np.array(self.values, dtype=dtype)
+        return np.asarray(self.values, dtype=dtype)
+
+    def __len__(self) -> int:
+        return len(self.values)
+
+    def __iter__(self):
+        return iter(self.values)
+
+    def __getitem__(self, index):
+        if isinstance(index, (str, tuple)):
+            group = index if isinstance(index, tuple) else (index,)
+            for g, v in zip(self.groups, self.values):
+                if g == group:
+                    return v
+            raise SmarthandError(
+                f"`group` {group!r} is not a group of the summary (by {list(self.by)}); groups: {list(self.groups)}"
+            )
+        return self.values[index]
+
+    def as_dict(self) -> dict[tuple, object]:
+        """``group -> value`` for every row (a group is the tuple of its values of `by`)."""
+        return dict(zip(self.groups, self.values))
+
+    def __repr__(self) -> str:
+        labels = [", ".join(f"{c}={v}" for c, v in zip(self.by, g)) for g in self.groups]
+        width = max([0, *map(len, labels)])
+        cells = [f"{v:.4g}" if isinstance(v, (float, np.floating)) else str(v) for v in self.values]
+        return "\n".join([f"{self.name}:", *(f"  {lab:<{width}}  {c}" for lab, c in zip(labels, cells))])
+
+
+@dataclass(frozen=True)
+class Summary(Table):
+    """A `Table` of statistics, one row per group; its statistic columns are labelled by group.
+
+    ``summary[c]`` is a plain array for a column of `by` (the labels themselves) and a `SummaryColumn`
+    for every other column.
+
+    Attributes
+    ----------
+    columns : dict of str to ndarray
+    by : tuple of str
+        The columns that define a group, the first of `columns`.
+    """
+
+    by: tuple[str, ...] = ()
+
+    @property
+    def groups(self) -> tuple[tuple, ...]:
+        """Each row's group: the tuple of its values of `by`."""
+        return tuple(tuple(_plain(v) for v in row) for row in zip(*(self.columns[c] for c in self.by)))
+
+    def __getitem__(self, name: str):
+        if name in self.by:
+            return self.columns[name]
+        return SummaryColumn(name=name, by=self.by, groups=self.groups, values=self.columns[name])
 
 
 def metric_columns(batch: BatchResult, runs: slice, n_joints: int) -> dict[str, NDArray]:
@@ -124,7 +213,7 @@ def worst_joint(table: Table, metric: str) -> tuple[NDArray, NDArray[np.bool_]]:
     return np.maximum.reduceat(values, starts), ok
 
 
-def summarize(table: Table, by: Sequence[str] = ("duration_s", "controller", "finger")) -> Table:
+def summarize(table: Table, by: Sequence[str] = ("duration_s", "controller", "finger")) -> Summary:
     """Per group, over runs: the worst joint's metric (`worst_joint`) as median, 95th percentile and max.
 
     Also ``runs``, ``failed`` (runs that did not reach tf, left out of every statistic) and
@@ -141,9 +230,10 @@ def summarize(table: Table, by: Sequence[str] = ("duration_s", "controller", "fi
 
     Returns
     -------
-    Table
+    Summary
         One row per group, in order of first appearance: `by`, ``runs``, ``failed``, ``not_settled`` and
-        ``<metric>_median``, ``<metric>_p95``, ``<metric>_max`` per summary metric.
+        ``<metric>_median``, ``<metric>_p95``, ``<metric>_max`` per summary metric; each of these columns
+        labelled by group (``summary["rms_error_rad_median"][1.0, "pid", "thumb"]``).
     """
     keys = list(zip(*(table[c] for c in by)))
     groups: dict[tuple, list[int]] = {}
@@ -168,4 +258,5 @@ def summarize(table: Table, by: Sequence[str] = ("duration_s", "controller", "fi
                 out[f"{m}_{stat}"].append(float(v))
         out["runs"].append(len(ok))
         out["failed"].append(int(np.sum(~ok)))
-    return Table({k: np.array(v, dtype=object if k in ("controller", "finger") else None) for k, v in out.items()})
+    columns = {k: np.array(v, dtype=object if k in ("controller", "finger") else None) for k, v in out.items()}
+    return Summary(columns, by=tuple(by))

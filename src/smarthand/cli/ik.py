@@ -3,11 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import csv
+import os
+import stat
 import sys
 from pathlib import Path
 
 import numpy as np
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 from smarthand.cli.arguments import check_finger, scenario_from_args
 from smarthand.cli.output import refuse_existing, sidecar, write_with_sidecar
@@ -18,12 +22,16 @@ __all__ = ["cmd_ik", "read_targets"]
 
 
 def read_targets(path: str) -> np.ndarray:
-    """Fingertip targets from a CSV with the header ``x,y`` [m], one target a line (blank lines skipped).
+    """Fingertip targets from a CSV with the header ``x,y`` [m], one target a row (blank rows skipped).
+
+    Read as a spreadsheet writes it: UTF-8 with or without a byte-order mark, cells quoted or not, any line
+    ending.
 
     Parameters
     ----------
     path : str
-        The ``--targets`` file (UTF-8).
+        The ``--targets`` file: a regular file of at most ``_limits.MAX_TARGETS_BYTES`` bytes and
+        ``_limits.MAX_IK_TARGETS`` rows.
 
     Returns
     -------
@@ -31,27 +39,51 @@ def read_targets(path: str) -> np.ndarray:
         The targets [m].
     """
     try:
-        with open(path, encoding="utf-8") as fh:
-            header = fh.readline().strip().split(",")
+        info = os.stat(path)
+    except OSError as exc:
+        raise SmarthandError(f"--targets {path!r}: cannot read it: {exc.strerror}") from None
+    if not stat.S_ISREG(info.st_mode):
+        raise SmarthandError(f"--targets {path!r} must be a regular file (a CSV with the header 'x,y')")
+    if info.st_size > _limits.MAX_TARGETS_BYTES:
+        raise SmarthandError(
+            f"--targets {path!r} holds {info.st_size} bytes, more than the {_limits.MAX_TARGETS_BYTES} allowed "
+            "(the limit MAX_TARGETS_BYTES)"
+        )
+    rows = []
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            reader = csv.reader(fh)
+            header = next(reader, [])
             if [h.strip() for h in header] != ["x", "y"]:
                 raise SmarthandError(
                     f"--targets {path!r} must have the header 'x,y' (metres), got {','.join(header)!r}"
                 )
-            rows = []
-            for lineno, line in enumerate(fh, start=2):
-                if not line.strip():
+            for cells in reader:
+                if not any(c.strip() for c in cells):
                     continue
                 try:
-                    x, y = (float(v) for v in line.split(","))
+                    x, y = (float(c) for c in cells)
                 except ValueError:
                     raise SmarthandError(
-                        f"--targets {path!r} line {lineno}: expected two numbers 'x,y', got {line.strip()!r}"
+                        f"--targets {path!r} line {reader.line_num}: expected two numbers 'x,y', "
+                        f"got {','.join(cells).strip()!r}"
                     ) from None
                 if not (np.isfinite(x) and np.isfinite(y)):
-                    raise SmarthandError(f"--targets {path!r} line {lineno}: coordinates must be finite, got {x}, {y}")
+                    raise SmarthandError(
+                        f"--targets {path!r} line {reader.line_num}: coordinates must be finite, got {x}, {y}"
+                    )
+                if len(rows) == _limits.MAX_IK_TARGETS:
+                    raise SmarthandError(
+                        f"--targets {path!r} holds more than the {_limits.MAX_IK_TARGETS} targets allowed "
+                        "(the limit MAX_IK_TARGETS)"
+                    )
                 rows.append((x, y))
     except UnicodeDecodeError:
         raise SmarthandError(f"--targets {path!r} is not UTF-8 text") from None
+    except csv.Error as exc:
+        raise SmarthandError(f"--targets {path!r} is not a CSV file: {exc}") from None
+    except OSError as exc:
+        raise SmarthandError(f"--targets {path!r}: cannot read it: {exc.strerror}") from None
     if not rows:
         raise SmarthandError(f"--targets {path!r} holds no target rows")
     return np.array(rows)
@@ -85,6 +117,11 @@ def cmd_ik(args: argparse.Namespace) -> int:
     out = Path(args.out)
     refuse_existing([out, sidecar(out)], force=args.force)
     targets = read_targets(args.targets)
+    if args.method == "ga" and len(targets) > _limits.MAX_GA_TARGETS:
+        raise SmarthandError(
+            f"--targets {args.targets!r}: the genetic algorithm solves at most {_limits.MAX_GA_TARGETS} targets at "
+            f"once (the limit MAX_GA_TARGETS; about 0.05 s each), got {len(targets)}"
+        )
     res = _ik_solver(scenario, args.finger, args.method, args.model).solve(targets)
     n = res.q.shape[1]
     cols = ["x", "y"] + [f"q_{j + 1}" for j in range(n)] + ["position_error_m", "reachable"]

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 from smarthand.cli.arguments import scenario_from_args
 from smarthand.cli.output import atomic_file, json_text, provenance, refuse_existing
@@ -32,6 +33,16 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
     scenario = scenario_from_args(args)
     if args.n_targets < 1:
         raise SmarthandError(f"--n-targets must be >= 1, got {args.n_targets}")
+    if args.n_targets > _limits.MAX_IK_TARGETS:
+        raise SmarthandError(
+            f"--n-targets must be at most {_limits.MAX_IK_TARGETS} (the limit MAX_IK_TARGETS), got {args.n_targets}"
+        )
+    if not 1 <= args.ga_targets <= _limits.MAX_GA_TARGETS:
+        raise SmarthandError(
+            f"--ga-targets must be in [1, {_limits.MAX_GA_TARGETS}] (the limit MAX_GA_TARGETS), got {args.ga_targets}"
+        )
+    if args.seed < 0:
+        raise SmarthandError(f"--seed must be a non-negative integer, got {args.seed}")
     if args.out:
         refuse_existing([Path(args.out)], force=args.force)
     rows = []
@@ -67,6 +78,7 @@ def cmd_ik_benchmark(args: argparse.Namespace) -> int:
             Path(args.out),
             json_text({"rows": [r.as_dict() for r in rows], "seed": args.seed, **provenance(scenario, args)}),
             force=args.force,
+            keep=True,  # refused before the work: a file in the way now appeared meanwhile; keep the results
         )
         print(f"wrote {args.out}")
     return 0

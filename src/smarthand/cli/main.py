@@ -7,34 +7,32 @@ per problem on standard error and exit code 2; no traceback.
 
 from __future__ import annotations
 
+# Only light imports here: the console script imports this module before `main` can catch a Ctrl-C, so the
+# library (NumPy, Numba, ~0.8 s) is imported inside the functions, under `main`'s signal handling.
 import argparse
 import sys
 
 import smarthand
-from smarthand._validation import SmarthandError
-from smarthand.analysis.study import ENGINES
-from smarthand.cli.config import cmd_config_show
-from smarthand.cli.equations import cmd_equations
-from smarthand.cli.ik import cmd_ik
-from smarthand.cli.ik_benchmark import cmd_ik_benchmark
-from smarthand.cli.output import TABLE_FORMATS
-from smarthand.cli.reproduce import cmd_reproduce
-from smarthand.cli.simulate import cmd_simulate
-from smarthand.cli.study import cmd_study_robustness, cmd_study_sweep
-from smarthand.cli.train_anfis import cmd_train_anfis
-from smarthand.control.controllers import CONTROLLERS
-from smarthand.kinematics.ik.base import IK_METHODS
-from smarthand.models.scenario import ScenarioError
-from smarthand.models.scenario_files import PRESETS
+from smarthand.cli.signals import handled_signals, interruption
 
 __all__ = ["build_parser", "main"]
 
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 DEFAULT_CONTROLLERS = "pid,lqr,lqr_inf,pid_ga"
+#: What ``smarthand --help`` says first (plain text: the help is not rendered).
+DESCRIPTION = "Design, simulate and compare controllers for a smart prosthetic hand."
+EPILOG = "Run 'smarthand COMMAND --help' for a command's options; 'smarthand reproduce' runs the paper's study."
+
+
+def _command(sub, name: str, *, help: str) -> argparse.ArgumentParser:
+    """A command's parser: its one-line help in the list of commands, and atop its own ``--help`` page."""
+    return sub.add_parser(name, help=help, description=help[0].upper() + help[1:] + ".")
 
 
 def _add_engine_arguments(p: argparse.ArgumentParser) -> None:
+    from smarthand.analysis.study import ENGINES
+
     p.add_argument(
         "--engine",
         choices=list(ENGINES),
@@ -45,7 +43,10 @@ def _add_engine_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_study_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--config", help="scenario TOML file merged over the preset (see `smarthand config show`)")
+    from smarthand.cli.output import TABLE_FORMATS
+    from smarthand.models.scenario_files import PRESETS
+
+    p.add_argument("--config", help="scenario TOML file merged over the preset (see 'smarthand config show')")
     p.add_argument(
         "--preset",
         choices=list(PRESETS),
@@ -62,10 +63,13 @@ def _add_study_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def _add_study_parsers(sub) -> None:
-    p = sub.add_parser("study", help="robustness studies: Monte Carlo over perturbed plants, sweeps over gains")
+    from smarthand.cli.arguments import in_cli_language
+    from smarthand.cli.study import cmd_study_robustness, cmd_study_sweep
+
+    p = _command(sub, "study", help="robustness studies: Monte Carlo over perturbed plants, sweeps over gains")
     ssub = p.add_subparsers(dest="study_command", required=True, metavar="STUDY")
 
-    r = ssub.add_parser("robustness", help="Monte Carlo over plant perturbations, every controller and finger")
+    r = _command(ssub, "robustness", help="Monte Carlo over plant perturbations, every controller and finger")
     r.add_argument("--n", type=int, required=True, help="perturbed plants (runs per controller, finger, duration)")
     r.add_argument(
         "--controllers", default=DEFAULT_CONTROLLERS, help=f"comma-separated (default {DEFAULT_CONTROLLERS})"
@@ -86,9 +90,9 @@ def _add_study_parsers(sub) -> None:
         )
     r.add_argument("--seed", type=int, default=0, help="seed of the plants and noise (default 0)")
     _add_study_arguments(r)
-    r.set_defaults(func=cmd_study_robustness)
+    r.set_defaults(func=in_cli_language(cmd_study_robustness, durations="--duration"))
 
-    s = ssub.add_parser("sweep", help="a grid over two gains or weights of one controller, with a heat map")
+    s = _command(ssub, "sweep", help="a grid over two gains or weights of one controller, with a heat map")
     s.add_argument(
         "--controller",
         required=True,
@@ -100,7 +104,7 @@ def _add_study_parsers(sub) -> None:
     s.add_argument("--y", required=True, help="the second parameter, as --x")
     s.add_argument("--duration", type=float, help="motion duration [s] (default: the scenario's)")
     _add_study_arguments(s)
-    s.set_defaults(func=cmd_study_sweep)
+    s.set_defaults(func=in_cli_language(cmd_study_sweep))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -110,69 +114,91 @@ def build_parser() -> argparse.ArgumentParser:
     -------
     argparse.ArgumentParser
     """
-    parser = argparse.ArgumentParser(prog="smarthand", description=__doc__.splitlines()[0])
+    from smarthand.cli.arguments import in_cli_language
+    from smarthand.cli.config import cmd_config_show
+    from smarthand.cli.equations import cmd_equations
+    from smarthand.cli.ik import cmd_ik
+    from smarthand.cli.ik_benchmark import cmd_ik_benchmark
+    from smarthand.cli.reproduce import cmd_reproduce
+    from smarthand.cli.simulate import cmd_simulate
+    from smarthand.cli.train_anfis import cmd_train_anfis
+    from smarthand.control.controllers import CONTROLLERS
+    from smarthand.kinematics.ik.base import IK_METHODS
+
+    parser = argparse.ArgumentParser(prog="smarthand", description=DESCRIPTION, epilog=EPILOG)
     parser.add_argument("--version", action="version", version=f"smarthand {smarthand.__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    p = sub.add_parser("reproduce", help="run the paper's study: figures 4-8, metrics, CSV time series")
+    p = _command(sub, "reproduce", help="run the paper's study: figures 4-10, metrics, CSV time series")
     p.add_argument("--out", default="smarthand-out", help="output directory (default: ./smarthand-out)")
-    p.add_argument("--config", help="scenario TOML file merged over the default (see `smarthand config show`)")
+    p.add_argument("--config", help="scenario TOML file merged over the default (see 'smarthand config show')")
     p.add_argument(
         "--ik",
         choices=sorted(IK_METHODS),
-        help="inverse kinematics of the desired motion (default: each finger's `ik` key: analytic thumb, Newton index)",
+        help="inverse kinematics of the desired motion (default: each finger's ik key: analytic thumb, Newton index)",
     )
     _add_engine_arguments(p)
     p.add_argument("--force", action="store_true", help="replace the output directory if it exists")
-    p.set_defaults(func=cmd_reproduce)
+    p.set_defaults(func=in_cli_language(cmd_reproduce))
 
-    p = sub.add_parser("simulate", help="simulate one finger under one controller and write a CSV")
+    p = _command(sub, "simulate", help="simulate one finger under one controller and write a CSV")
     p.add_argument("--finger", required=True, help="finger name (thumb, index)")
-    p.add_argument("--controller", required=True, choices=sorted(CONTROLLERS))
+    p.add_argument(
+        "--controller",
+        required=True,
+        choices=sorted(CONTROLLERS),
+        help="the paper's pid and lqr (finite-time); lqr_inf (algebraic Riccati), pd (computed torque), "
+        "pid_torque (no model), pid_ga (PID gains tuned by a genetic algorithm first)",
+    )
     p.add_argument("--config", help="scenario TOML file")
     p.add_argument("--dt-out", type=float, help="output sampling [s] (default: simulation.dt_out = 0.01)")
     p.add_argument("--ik", choices=sorted(IK_METHODS), help="inverse kinematics of the desired motion")
     p.add_argument("--out", required=True, help="CSV file to write")
     _add_engine_arguments(p)
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
-    p.set_defaults(func=cmd_simulate)
+    p.set_defaults(func=in_cli_language(cmd_simulate))
 
-    p = sub.add_parser("equations", help="print the Lagrangian equations of motion M, C, G")
+    p = _command(sub, "equations", help="print the Lagrangian equations of motion M, C, G")
     p.add_argument("--finger", required=True, help="finger name (thumb, index)")
-    p.add_argument("--format", choices=["text", "latex"], default="text")
+    p.add_argument("--format", choices=["text", "latex"], default="text", help="text (default) or LaTeX")
     p.add_argument("--config", help="scenario TOML file")
-    p.set_defaults(func=cmd_equations)
+    p.set_defaults(func=in_cli_language(cmd_equations))
 
-    p = sub.add_parser("ik", help="inverse kinematics of fingertip targets read from a CSV (x,y in metres)")
+    p = _command(sub, "ik", help="inverse kinematics of fingertip targets read from a CSV (x,y in metres)")
     p.add_argument("--finger", required=True, help="finger name (thumb, index)")
-    p.add_argument("--method", required=True, choices=sorted(IK_METHODS))
+    p.add_argument(
+        "--method",
+        required=True,
+        choices=sorted(IK_METHODS),
+        help="analytic (closed form, two links), newton, ga (genetic algorithm), anfis (trained first, or --model)",
+    )
     p.add_argument("--targets", required=True, help="CSV with header x,y [m]")
     p.add_argument("--out", required=True, help="CSV to write: x, y, q_1..n [rad], position_error_m, reachable")
-    p.add_argument("--model", help="a trained ANFIS file from `smarthand train-anfis` (with --method anfis)")
+    p.add_argument("--model", help="a trained ANFIS file from 'smarthand train-anfis' (with --method anfis)")
     p.add_argument("--config", help="scenario TOML file")
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
-    p.set_defaults(func=cmd_ik)
+    p.set_defaults(func=in_cli_language(cmd_ik, path="--model"))
 
-    p = sub.add_parser("train-anfis", help="train the ANFIS inverse kinematics of one finger and save it")
+    p = _command(sub, "train-anfis", help="train the ANFIS inverse kinematics of one finger and save it")
     p.add_argument("--finger", required=True, help="finger name (thumb, index)")
     p.add_argument("--out", help="file to write (default: anfis-FINGER.npz)")
     p.add_argument("--config", help="scenario TOML file (options from its [ik.anfis] table)")
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
-    p.set_defaults(func=cmd_train_anfis)
+    p.set_defaults(func=in_cli_language(cmd_train_anfis))
 
-    p = sub.add_parser("ik-benchmark", help="compare the inverse-kinematics methods on held-out targets")
+    p = _command(sub, "ik-benchmark", help="compare the inverse-kinematics methods on held-out targets")
     p.add_argument("--out", help="JSON file to write")
     p.add_argument("--n-targets", type=int, default=500, help="held-out targets per finger (default 500)")
     p.add_argument("--ga-targets", type=int, default=50, help="of which the slow GA solves the first N (default 50)")
     p.add_argument("--seed", type=int, default=12345, help="seed of the held-out targets")
     p.add_argument("--config", help="scenario TOML file")
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
-    p.set_defaults(func=cmd_ik_benchmark)
+    p.set_defaults(func=in_cli_language(cmd_ik_benchmark, rng="--seed"))
 
-    p = sub.add_parser("config", help="scenario files")
+    p = _command(sub, "config", help="scenario files")
     csub = p.add_subparsers(dest="config_command", required=True, metavar="ACTION")
-    c = csub.add_parser("show", help="print the default scenario (the paper's Table 1) as TOML")
-    c.set_defaults(func=cmd_config_show)
+    c = _command(csub, "show", help="print the default scenario (the paper's Table 1) as TOML")
+    c.set_defaults(func=in_cli_language(cmd_config_show))
 
     _add_study_parsers(sub)
     return parser
@@ -180,6 +206,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``smarthand`` console script; returns the exit code.
+
+    Ctrl-C, SIGTERM and SIGHUP are handled from the first statement on, before the library is imported: the
+    command stops, its temporary outputs are removed, and one line is printed.
 
     Parameters
     ----------
@@ -189,12 +218,35 @@ def main(argv: list[str] | None = None) -> int:
     Returns
     -------
     int
-        0 on success; 2 for a user mistake (one ``smarthand: error:`` line per problem); 130 when
-        interrupted (no partial output kept); 1 for an operating-system error, or a run that stopped early.
+        0 on success; 2 for a user mistake (one ``smarthand: error:`` line per problem); 1 for an
+        operating-system error, a run that stopped early, or an output that appeared while the command ran
+        (its results are kept under a name the line gives); 130, 143 or 129 when ended by SIGINT (Ctrl-C),
+        SIGTERM or SIGHUP (no partial output kept).
     """
+    try:
+        with handled_signals():
+            return _run(argv)
+    except KeyboardInterrupt as exc:  # also `Interrupted`: SIGTERM and SIGHUP
+        line, code = interruption(exc)
+        print(line, file=sys.stderr)
+        return code
+
+
+def _check_out(args: argparse.Namespace) -> None:
+    from smarthand._validation import SmarthandError
+
+    if getattr(args, "out", None) == "":  # Path("") is the current directory: never what was meant
+        raise SmarthandError("--out must name a file or directory, got ''")
+
+
+def _run(argv: list[str] | None) -> int:
+    from smarthand._validation import SmarthandError
+    from smarthand.models.scenario import ScenarioError
+
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_out(args)
         return int(args.func(args))
     except ScenarioError as exc:
         for line in exc.errors:
@@ -202,10 +254,7 @@ def main(argv: list[str] | None = None) -> int:
         return EXIT_USAGE
     except SmarthandError as exc:
         print(f"smarthand: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
-    except KeyboardInterrupt:
-        print("smarthand: interrupted; no partial output was kept", file=sys.stderr)
-        return EXIT_INTERRUPTED
+        return getattr(exc, "exit_code", EXIT_USAGE)
     except OSError as exc:
         print(f"smarthand: error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return 1

@@ -1,23 +1,18 @@
-"""Writing results: atomic files and directories, refusing to replace outputs, CSV, Parquet, JSON and Markdown.
+"""Writing results: CSV, Parquet, JSON and Markdown, through the atomic writers of `smarthand.cli.atomic`.
 
 Every file the command line writes goes through here: through a temporary
 name and a rename (so it appears whole or not at all), never over an existing
-output without ``--force``, with a record of what produced it (`provenance`).
+output without ``--force`` (and with it, only over what smarthand wrote), with
+a record of what produced it (`provenance`). The writers and their errors are
+`smarthand.cli.atomic`'s, re-exported here.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
-import os
 import platform
-import shutil
-import signal
-import tempfile
-import threading
-from collections.abc import Iterator, Sequence
 from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
@@ -25,7 +20,17 @@ from typing import Any
 import numpy as np
 
 import smarthand
-from smarthand._validation import SmarthandError
+from smarthand.cli.atomic import (
+    MARKER,
+    OutputConflictError,
+    OutputExistsError,
+    OutputRefusedError,
+    atomic_directory,
+    atomic_file,
+    atomic_files,
+    refuse_existing,
+)
+from smarthand.cli.signals import uninterrupted
 from smarthand.simulation.result import SimulationResult
 
 __all__ = [
@@ -34,7 +39,10 @@ __all__ = [
     "atomic_files",
     "csv_text",
     "json_text",
+    "MARKER",
+    "OutputConflictError",
     "OutputExistsError",
+    "OutputRefusedError",
     "provenance",
     "refuse_existing",
     "scenario_record",
@@ -46,146 +54,6 @@ __all__ = [
     "write_table",
     "write_with_sidecar",
 ]
-
-
-class OutputExistsError(SmarthandError):
-    """The output path exists and ``--force`` was not given."""
-
-
-def refuse_existing(paths: Sequence[Path], *, force: bool) -> None:
-    """Refuse, before any work, to replace an existing output unless `force`.
-
-    Parameters
-    ----------
-    paths : sequence of Path
-        The outputs (files or directories).
-    force : bool
-        ``--force``: replacing is allowed.
-
-    Raises
-    ------
-    OutputExistsError
-        Naming the first of `paths` that exists.
-    """
-    if force:
-        return
-    for path in map(Path, paths):
-        if path.exists():
-            kind = "directory" if path.is_dir() else "file"
-            raise OutputExistsError(f"output {kind} {str(path)!r} already exists; pass --force to replace it")
-
-
-def _umask() -> int:
-    mask = os.umask(0)
-    os.umask(mask)
-    return mask
-
-
-@contextlib.contextmanager
-def uninterrupted() -> Iterator[None]:
-    """Hold Ctrl-C (and SIGTERM) over a few renames, so that outputs appear all together or not at all.
-
-    The signals are recorded by temporary handlers (Python runs handlers in the
-    main thread, whichever thread the signal hits) and acted on once the block
-    is done: Ctrl-C raises `KeyboardInterrupt`, SIGTERM is sent again.
-    """
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    held: list[int] = []
-    previous = {
-        sig: signal.signal(sig, lambda signum, frame: held.append(signum)) for sig in (signal.SIGINT, signal.SIGTERM)
-    }
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
-        if signal.SIGTERM in held:
-            os.kill(os.getpid(), signal.SIGTERM)
-        if signal.SIGINT in held:
-            raise KeyboardInterrupt
-
-
-@contextlib.contextmanager
-def atomic_directory(path: Path, *, force: bool = False) -> Iterator[Path]:
-    """Yield a temporary directory beside `path`; on success it replaces `path` whole.
-
-    On any exception (including Ctrl-C) the temporary directory is removed and
-    `path` is left as it was. The swap itself cannot be interrupted halfway.
-
-    Parameters
-    ----------
-    path : Path
-        The output directory.
-    force : bool
-        Replace `path` if it exists (else `OutputExistsError`, before anything is written).
-    """
-    path = Path(path)
-    refuse_existing([path], force=force)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{path.name}.partial-", dir=path.parent))
-    try:
-        yield tmp
-        os.chmod(tmp, 0o777 & ~_umask())  # mkdtemp makes it private; results follow the umask
-        with uninterrupted():
-            if path.exists():
-                old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old-", dir=path.parent))
-                os.replace(path, old / path.name)
-                os.replace(tmp, path)
-                shutil.rmtree(old, ignore_errors=True)
-            else:
-                os.replace(tmp, path)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-
-
-def atomic_files(texts: dict[Path, str], *, force: bool = True) -> None:
-    """Write several files through temporary names, then rename them all at once.
-
-    Either every file appears, or (on any error or Ctrl-C) none does and the
-    previous files are untouched.
-
-    Parameters
-    ----------
-    texts : dict of Path to str
-        Each file's text (UTF-8, written as is).
-    force : bool
-        Replace existing files (else `OutputExistsError`, before anything is written).
-    """
-    paths = [Path(p) for p in texts]
-    refuse_existing(paths, force=force)
-    tmps: list[str] = []
-    try:
-        for path, text in zip(paths, texts.values()):
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.partial-", dir=path.parent)
-            tmps.append(tmp)
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as fh:
-                fh.write(text)
-            os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; results follow the umask
-        with uninterrupted():
-            for tmp, path in zip(tmps, paths):
-                os.replace(tmp, path)
-    except BaseException:
-        for tmp in tmps:
-            with contextlib.suppress(FileNotFoundError):
-                os.unlink(tmp)
-        raise
-
-
-def atomic_file(path: Path, text: str, *, force: bool = True) -> None:
-    """Write `text` to `path` through a temporary file and a rename.
-
-    Parameters
-    ----------
-    path : Path
-    text : str
-    force : bool
-        Replace `path` if it exists (else `OutputExistsError`).
-    """
-    atomic_files({Path(path): text}, force=force)
 
 
 def csv_text(result: SimulationResult) -> str:
@@ -284,25 +152,37 @@ def sidecar(out: Path) -> Path:
     Parameters
     ----------
     out : Path
+
+    Raises
+    ------
+    OutputRefusedError
+        If `out` names no file (``.``, ``..``, ``/``).
     """
+    out = Path(out)
+    if out.name in ("", ".", ".."):
+        raise OutputRefusedError(f"--out {str(out)!r} names no file; expected a file name such as run.csv")
     return out.with_name(out.name + ".json")
 
 
-def write_with_sidecar(out: Path, text: str, summary: dict, scenario, args: argparse.Namespace) -> None:
+def write_with_sidecar(out: Path, data: str | bytes, summary: dict, scenario, args: argparse.Namespace) -> None:
     """Write `out` and, beside it, ``<out>.json`` recording what produced it; both or neither.
+
+    Nothing is replaced unless ``args.force`` (see `atomic_files`); the command refused its existing outputs
+    before its work, so a file in the way now appeared meanwhile, and the pair is kept under another name.
 
     Parameters
     ----------
     out : Path
-    text : str
-        The file's text.
+    data : str or bytes
+        The file's text or bytes.
     summary : dict
         The record's own entries, before the `provenance`.
     scenario : Scenario
     args : argparse.Namespace
-        The parsed command line.
+        The parsed command line (its ``force``, if it has one).
     """
-    atomic_files({out: text, sidecar(out): json_text({**summary, **provenance(scenario, args)})})
+    record = json_text({**summary, **provenance(scenario, args)})
+    atomic_files({out: data, sidecar(out): record}, force=bool(getattr(args, "force", False)), keep=True)
 
 
 def table_csv(table) -> str:

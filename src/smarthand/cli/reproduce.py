@@ -1,4 +1,4 @@
-"""``smarthand reproduce``: the paper's study, written as figures 4-10, metrics (JSON, Markdown) and CSV runs."""
+"""``smarthand reproduce``: the paper's study, written as figures 4–10, metrics (JSON, Markdown) and CSV runs."""
 
 from __future__ import annotations
 
@@ -10,13 +10,14 @@ from pathlib import Path
 import numpy as np
 
 import smarthand
-from smarthand.analysis.study import StudyResult, run_study, weight_checks
-from smarthand.cli.arguments import scenario_from_args
+from smarthand._cache import CACHE_PREFIX, cache_dir
+from smarthand.analysis.study import StudyResult, lqr_warnings, run_study
+from smarthand.cli.arguments import check_ik, scenario_from_args
 from smarthand.cli.output import atomic_directory, atomic_file, csv_text, json_text, provenance
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.metrics import METRIC_NAMES
 
-__all__ = ["FIGURES", "cmd_reproduce", "metrics_table"]
+__all__ = ["FIGURES", "cmd_reproduce", "compiled_code_cached", "metrics_table"]
 
 #: File of each run's figure (the paper's numbering); other runs get ``fig_<controller>_<finger>.png``.
 FIGURES = {
@@ -76,11 +77,14 @@ def _metrics_markdown(study: StudyResult, scenario: Scenario) -> str:
         "",
         metrics_table(study),
         "",
-        "PID closed-form check (perfect feedback linearization): poles "
-        + ", ".join(f"{a:.5g}{b:+.5g}j" for a, b in zip(pid["poles_real"], pid["poles_imag"]))
-        + f"; predicted overshoot {pid['overshoot_pct']:.4f} % for every joint.",
-        "",
     ]
+    if "pid" in scenario.compare:
+        lines += [
+            "PID closed-form check (perfect feedback linearization): poles "
+            + ", ".join(f"{a:.5g}{b:+.5g}j" for a, b in zip(pid["poles_real"], pid["poles_imag"]))
+            + f"; predicted overshoot {pid['overshoot_pct']:.4f} % for every joint.",
+            "",
+        ]
     for key, d in study.checks["hybrid_vs_exact_ik"].items():
         lines.append(
             f"Hybrid run {key}: desired angles within {d['max_abs_q_des_difference_rad']:.2g} rad and "
@@ -90,6 +94,20 @@ def _metrics_markdown(study: StudyResult, scenario: Scenario) -> str:
     if study.warnings:
         lines += ["## Warnings", ""] + [f"- {w}" for w in study.warnings] + [""]
     return "\n".join(lines)
+
+
+def compiled_code_cached() -> bool:
+    """Whether the on-disk cache already holds compiled smarthand code (else this run generates and compiles it).
+
+    Looks for Numba's index files of smarthand's modules where Numba keeps them: the cache's ``__pycache__``,
+    or ``NUMBA_CACHE_DIR``. A cache whose modules all changed (a new version) counts as warm.
+    """
+    from smarthand._cache import _machine_code_dirs
+
+    for directory in _machine_code_dirs(cache_dir(create=False)):
+        if any(p.name.startswith(CACHE_PREFIX) and p.suffix == ".nbi" for p in directory.iterdir()):
+            return True
+    return False
 
 
 def cmd_reproduce(args: argparse.Namespace) -> int:
@@ -110,27 +128,42 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     from smarthand.plotting.figures import plot_tracking, plot_workspace
 
     out = Path(args.out)
-    _, warnings = weight_checks(scenario)
-    for w in warnings:
-        print(f"smarthand: warning: {w}", file=sys.stderr)
-    start = time.perf_counter()
+    fingers = list(scenario.fingers)
+    check_ik(scenario, fingers, args.ik)
+    hybrid = scenario.hybrid_ik != "none"
+    n_runs = len(fingers) * (len(scenario.compare) + hybrid)
+    print(f"smarthand {smarthand.__version__}: reproducing the paper's study into {out}/", flush=True)
+    start = last = time.perf_counter()
+    done = 0
 
     def progress(key: str, res) -> None:
-        print(f"  ran {key:<12} ({res.nfev} dynamics evaluations, {time.perf_counter() - start:5.1f} s)", flush=True)
+        nonlocal last, done
+        now = time.perf_counter()
+        done += 1
+        print(f"  ran {key:<16} [{done}/{n_runs}] ({res.nfev} dynamics evaluations, {now - last:5.1f} s)", flush=True)
+        last = now
 
-    print(f"smarthand {smarthand.__version__}: reproducing the paper's study into {out}/")
     with atomic_directory(out, force=args.force) as tmp:
+        if not compiled_code_cached():
+            print(
+                f"compiling the dynamics and simulation loops into the cache {cache_dir(create=False)} "
+                "(first run only, about 15 s) ...",
+                flush=True,
+            )
+        for w in lqr_warnings(scenario, [*scenario.compare, *(["lqr"] if hybrid else [])], fingers, engine=args.engine):
+            print(f"smarthand: warning: {w}", file=sys.stderr, flush=True)
         study = run_study(
             scenario, controllers=scenario.compare, ik=args.ik, engine=args.engine, dt=args.dt, progress=progress
         )
+        print(f"  {len(study.runs)} runs in {time.perf_counter() - start:.1f} s", flush=True)
         (tmp / "runs").mkdir()
         for key, res in study.runs.items():
             atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
-        fingers = {name: s.finger for name, s in scenario.fingers.items()}
+        models = {name: s.finger for name, s in scenario.fingers.items()}
         paths = {name: np.array([s.path.start, s.path.end]) for name, s in scenario.fingers.items()}
         figs = {
             "fig4_workspace.png": plot_workspace(
-                fingers, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
+                models, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
             )
         }
         for key, res in study.runs.items():
@@ -150,6 +183,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
     print()
     print(metrics_table(study))
     print()
-    print(f"PID closed form: predicted overshoot {study.checks['pid_closed_form']['overshoot_pct']:.4f} % per joint")
+    if "pid" in scenario.compare:
+        pid = study.checks["pid_closed_form"]
+        print(f"PID closed form: predicted overshoot {pid['overshoot_pct']:.4f} % per joint")
     print(f"wrote {out}/: " + ", ".join(sorted(figs)) + ", metrics.json, metrics.md, runs/*.csv")
     return 0

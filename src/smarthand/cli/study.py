@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 from smarthand.cli.arguments import scenario_from_args
 from smarthand.cli.output import (
@@ -26,7 +27,7 @@ from smarthand.cli.output import (
     table_markdown,
     write_table,
 )
-from smarthand.models.scenario import Scenario
+from smarthand.models.scenario import Scenario, ScenarioError
 
 __all__ = ["cmd_study_robustness", "cmd_study_sweep"]
 
@@ -70,6 +71,32 @@ def _check_duration(d: float) -> float:
     return d
 
 
+def _report_failures(table, runs: int, what: str) -> bool:
+    """Print the failed runs of a study's `table` on standard error, grouped by reason; whether all failed.
+
+    Parameters
+    ----------
+    table : Table
+        The study's table.
+    runs : int
+        How many runs there were.
+    what : str
+        What a run is called (``"runs"``, ``"points"``).
+    """
+    from smarthand.analysis.robustness import failure_reasons
+
+    groups = failure_reasons(table)
+    failed = sum(count for _, _, count, _ in groups)
+    if not failed:
+        return False
+    every = failed == runs
+    head = "error: every run failed" if every else "warning: some runs failed"
+    print(f"smarthand: {head}: {failed} of {runs} {what}, by reason:", file=sys.stderr)
+    for label, _, count, example in groups:
+        print(f"  {label}: {count} {what}: {example}", file=sys.stderr)
+    return every
+
+
 def _progress_bar(total: int, desc: str):
     from tqdm import tqdm
 
@@ -87,9 +114,15 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        The exit code, 0.
+        The exit code: 0, or 1 if every run failed (the outputs, which record why, are written).
     """
-    from smarthand.analysis.robustness import Perturbation, robustness_study, time_scaled, worst_runs
+    from smarthand.analysis.robustness import (
+        Perturbation,
+        check_robustness_study,
+        robustness_study,
+        time_scaled,
+        worst_runs,
+    )
     from smarthand.analysis.tables import summarize
     from smarthand.control import compiled_controllers
 
@@ -112,6 +145,15 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
     durations = args.duration or [scenario.tf - scenario.t0]
     if args.seed < 0:
         raise SmarthandError(f"--seed must be a non-negative integer, got {args.seed}")
+    check_robustness_study(
+        scenario,
+        n=args.n,
+        controllers=controllers,
+        fingers=fingers,
+        durations=durations,
+        dt=args.dt,
+        names={"n": "--n", "dt": "--dt"},
+    )
     if scenario.conditions.model.active:
         print("smarthand: warning: conditions.model is not used: the study draws its own plants", file=sys.stderr)
     total = args.n * len(controllers) * len(fingers) * len(durations)
@@ -170,7 +212,7 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
     print(table_markdown(summary))
     print(f"{res.n_simulations} runs in {res.elapsed_s:.1f} s")
     print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, " + ", ".join(figures))
-    return 0
+    return 1 if _report_failures(res.table, res.n_simulations, "runs") else 0
 
 
 def _parse_axis(text: str, name: str) -> tuple[str, np.ndarray]:
@@ -196,18 +238,25 @@ def _parse_axis(text: str, name: str) -> tuple[str, np.ndarray]:
     parts = spec.split(":")
     try:
         if len(parts) == 1:
-            values = np.array([float(v) for v in spec.split(",")])
+            count = spec.count(",") + 1
+            if count <= _limits.MAX_AXIS_POINTS:
+                values = np.array([float(v) for v in spec.split(",")])
         else:
             linear = parts[0] == "lin"
             lo, hi, count = float(parts[-3]), float(parts[-2]), int(parts[-1])
             if len(parts) != (4 if linear else 3) or count < 1 or not 0 < lo <= hi < math.inf:
                 raise ValueError
-            values = np.linspace(lo, hi, count) if linear else np.geomspace(lo, hi, count)
+            if count <= _limits.MAX_AXIS_POINTS:  # refused below, before anything is allocated
+                values = np.linspace(lo, hi, count) if linear else np.geomspace(lo, hi, count)
     except (ValueError, IndexError):
         raise SmarthandError(
             f"{name} must be PARAM=LOW:HIGH:COUNT (log-spaced), PARAM=lin:LOW:HIGH:COUNT or PARAM=V1,V2,... "
             f"with 0 < LOW <= HIGH, got {text!r}"
         ) from None
+    if count > _limits.MAX_AXIS_POINTS:
+        raise SmarthandError(
+            f"{name} must have at most {_limits.MAX_AXIS_POINTS} values (the limit MAX_AXIS_POINTS), got {count}"
+        )
     if not np.all(np.isfinite(values) & (values > 0)):
         raise SmarthandError(f"{name} values must be positive numbers, got {text!r}")
     return param.strip(), values
@@ -224,10 +273,12 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
     Returns
     -------
     int
-        The exit code, 0.
+        The exit code: 0, or 1 if every point failed (the outputs, which record why, are written).
     """
-    from smarthand.analysis.robustness import time_scaled
-    from smarthand.analysis.sweep import SWEEP_PARAMETERS, best_points, gain_sweep
+    from smarthand.analysis.robustness import check_study_size, time_scaled
+    from smarthand.analysis.sweep import BYTES_PER_POINT, SWEEP_PARAMETERS, best_points, gain_sweep
+    from smarthand.simulation.grid import control_step
+    from smarthand.simulation.preparation import condition_errors
 
     _check_common(args)
     if args.controller not in SWEEP_PARAMETERS:
@@ -245,6 +296,17 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
         scenario = time_scaled(scenario, _check_duration(args.duration))
     fingers = _fingers(args, scenario)
     total = len(x[1]) * len(y[1]) * len(fingers)
+    joints = sum(scenario.fingers[f].finger.n_joints for f in fingers)
+    check_study_size(
+        total,
+        len(x[1]) * len(y[1]) * joints,
+        f"--x x --y = {len(x[1])} x {len(y[1])} points x {len(fingers)} fingers",
+        per_run=BYTES_PER_POINT,
+    )
+    step = control_step(args.dt, scenario.conditions, scenario.dt_out, False)
+    shared = condition_errors(scenario, conditions=scenario.conditions, step=step, step_name="--dt")
+    if shared:
+        raise ScenarioError(shared)
     out = Path(args.out)
     print(f"smarthand study sweep: {args.controller}, {x[0]} x {y[0]} = {total} runs into {out}/", flush=True)
     with atomic_directory(out, force=args.force) as tmp:
@@ -273,4 +335,4 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
     print(table_markdown(summary))
     heatmaps = ", ".join(f"heatmap_{f}.png" for f in fingers)
     print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, {heatmaps}")
-    return 0
+    return 1 if _report_failures(res.table, total, "points") else 0

@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import argparse
+import io
 import sys
 import time
 from pathlib import Path
 
 from smarthand._validation import SmarthandError
 from smarthand.cli.arguments import check_finger, scenario_from_args
-from smarthand.cli.output import atomic_file, json_text, provenance, refuse_existing, sidecar, uninterrupted
+from smarthand.cli.output import refuse_existing, sidecar, write_with_sidecar
 
-__all__ = ["cmd_train_anfis"]
+__all__ = ["PROGRESS_INTERVAL", "cmd_train_anfis"]
+
+#: Least time between two redraws of the progress bar [s].
+PROGRESS_INTERVAL = 0.5
 
 
 def cmd_train_anfis(args: argparse.Namespace) -> int:
@@ -40,10 +44,19 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
     refuse_existing([out, sidecar(out)], force=args.force)
     total = finger.n_independent * int(opts.get("epochs", 50))
     start = time.perf_counter()
-    with tqdm(total=total, desc=f"training ANFIS ({args.finger})", unit="epoch", file=sys.stderr) as bar:
+    # a bar only on a terminal (a piped log gets the final line alone), redrawn at most twice a second
+    terminal = getattr(sys.stderr, "isatty", lambda: False)()
+    with tqdm(
+        total=total,
+        desc=f"training ANFIS ({args.finger})",
+        unit="epoch",
+        file=sys.stderr,
+        disable=not terminal,
+        mininterval=PROGRESS_INTERVAL,
+    ) as bar:
 
         def callback(coordinate: int, epoch: int, train: float, check: float) -> None:
-            bar.set_postfix(network=coordinate + 1, rmse=f"{train:.2e}")
+            bar.set_postfix(network=coordinate + 1, rmse=f"{train:.2e}", refresh=False)
             bar.update(1)
 
         try:
@@ -51,7 +64,6 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
         except TypeError as exc:
             raise SmarthandError(f"ik.anfis: {exc}") from None
     elapsed = time.perf_counter() - start
-    tmp = out.with_name(f".{out.name}.partial")
     report = solver.training
     if not report.success:
         raise SmarthandError(f"ANFIS training failed: {report.message}; nothing was written")
@@ -60,15 +72,10 @@ def cmd_train_anfis(args: argparse.Namespace) -> int:
         "success": report.success,
         "message": report.message,
         "final_training_rmse_rad": list(report.final_rmse),
-        **provenance(scenario, args),
     }
-    try:
-        solver.save(tmp)
-        with uninterrupted():
-            tmp.replace(out)
-            atomic_file(sidecar(out), json_text(record))
-    finally:
-        tmp.unlink(missing_ok=True)
+    model = io.BytesIO()
+    solver.save(model)
+    write_with_sidecar(out, model.getvalue(), record, scenario, args)  # the model and its record: both or neither
     print(
         f"trained {finger.n_independent} ANFIS networks for {args.finger!r} in {elapsed:.2f} s (seed {seed}): "
         f"{report.message}; saved to {out}"

@@ -40,6 +40,7 @@ import sympy as sp
 from numpy.typing import NDArray
 from sympy.printing.pycode import PythonCodePrinter
 
+from smarthand import _limits
 from smarthand._cache import (
     CACHE_PREFIX,
     CacheWarning,
@@ -218,7 +219,7 @@ def cache_key_parts(n: int) -> dict[str, object]:
     Parameters
     ----------
     n : int
-        Number of links, >= 1.
+        Number of links, in ``[1, 5]`` (`smarthand._limits.MAX_LINKS`).
 
     Returns
     -------
@@ -229,6 +230,8 @@ def cache_key_parts(n: int) -> dict[str, object]:
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise SmarthandError(f"`n` must be a positive integer, got {n!r}")
+    if n > _limits.MAX_LINKS:
+        raise SmarthandError(f"`n` must be at most {_limits.MAX_LINKS} links (the limit MAX_LINKS), got {n}")
     return {
         "n": n,
         "codegen_version": CODEGEN_VERSION,

@@ -25,6 +25,7 @@ from functools import lru_cache
 
 import sympy as sp
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 
 __all__ = ["SymbolicDynamics", "derive_dynamics", "format_equations"]
@@ -83,10 +84,13 @@ def derive_dynamics(n: int) -> SymbolicDynamics:
     Parameters
     ----------
     n : int
-        Number of links, >= 1.
+        Number of links, in ``[1, 5]`` (`smarthand._limits.MAX_LINKS`: 5 links take about 3 s, 8 links 32 s,
+        12 links more than 23 GB).
     """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise SmarthandError(f"`n` must be a positive integer, got {n!r}")
+    if n > _limits.MAX_LINKS:
+        raise SmarthandError(f"`n` must be at most {_limits.MAX_LINKS} links (the limit MAX_LINKS), got {n}")
     q, dq, ddq = _syms("q", n, real=True), _syms("dq", n, real=True), _syms("ddq", n, real=True)
     L, m, I, r = (_syms(s, n, positive=True) for s in ("L", "m", "I", "r"))  # noqa: E741
     g = sp.Symbol("g", nonnegative=True)

@@ -36,6 +36,7 @@ import scipy.linalg
 import scipy.sparse
 from numpy.typing import ArrayLike, NDArray
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError, as_array, check_finite
 from smarthand.learning import anfis_format
 
@@ -44,14 +45,14 @@ __all__ = [
     "DataConversionWarning",
     "MEMBERSHIP_FUNCTIONS",
     "NotFittedError",  # noqa: F822  (created on first access by the module `__getattr__`)
+    "consequent_count",
     "step_size_schedule",
 ]
 
 #: Membership-function families and the names of their parameters (columns of `ANFISRegressor.premises_`).
 MEMBERSHIP_FUNCTIONS: dict[str, tuple[str, ...]] = {"gbell": ("a", "b", "c"), "gauss": ("c", "sigma")}
 
-#: Largest rule grid accepted; the design matrix has ``m * R * (d + 1)`` entries.
-_MAX_RULES = 4096
+# The largest rule grid (MAX_ANFIS_RULES) and design matrix (MAX_DESIGN_ENTRIES) live in `smarthand._limits`.
 
 
 # --------------------------------------------------------------------------- errors and warnings
@@ -231,6 +232,22 @@ def _normalized_firing(log_mu: list[NDArray[np.float64]]) -> NDArray[np.float64]
     return w / w.sum(axis=1, keepdims=True)
 
 
+def consequent_count(n_mfs: Sequence[int]) -> int:
+    """Consequent parameters of a network with `n_mfs` membership functions per input: ``R (d + 1)``.
+
+    Parameters
+    ----------
+    n_mfs : sequence of int, shape (d,)
+        Membership functions per input; the network has ``R = prod(n_mfs)`` rules, each with ``d + 1``
+        consequents (:math:`p_r`, :math:`r_r`), the columns of the design matrix.
+
+    Returns
+    -------
+    int
+    """
+    return int(np.prod(n_mfs)) * (len(n_mfs) + 1)
+
+
 def _rule_grid(n_mfs: tuple[int, ...]) -> NDArray[np.int_]:
     """Membership function of each input used by each rule, shape (R, d), rules in C order over the grid."""
     return np.indices(n_mfs).reshape(len(n_mfs), -1).T.copy()
@@ -375,6 +392,32 @@ def step_size_schedule(
     return np.array([rule.update(e[: t + 1]) for t in range(len(e))])
 
 
+def _check_finite_on_training_range(model: ANFISRegressor, prefix: str, where: str) -> None:
+    """Refuse a loaded model whose output is not finite somewhere on its training range (scaled inputs in [-1, 1]).
+
+    Probed along each input's axis and the diagonal, 21 points each: finite parameters can still overflow
+    (premises of 1e308 make every membership grade vanish, and the normalisation 0/0).
+    """
+    d = model.n_features_in_
+    t = np.linspace(-1.0, 1.0, 21)
+    U = np.zeros((21 * (d + 1), d))
+    for i in range(d):
+        U[21 * i : 21 * (i + 1), i] = t
+    U[21 * d :] = t[:, None]
+    with np.errstate(all="ignore"):
+        log_mu = [_log_membership(model._mf_kind, U[:, i], P)[0] for i, P in enumerate(model.premises_)]
+        wbar = _normalized_firing(log_mu)
+        out = np.einsum("mr,mr->m", wbar, _with_ones(U) @ model.coef_.T)
+    for field, values in (("premises", wbar), ("coef", out)):
+        bad = ~np.all(np.isfinite(values.reshape(len(U), -1)), axis=1)
+        if bad.any():
+            u = np.round(U[np.flatnonzero(bad)[0]], 3).tolist()
+            raise SmarthandError(
+                f"{where} is corrupt: `{prefix}{field}` give the network a non-finite output on its training range "
+                f"(at the scaled input {u})"
+            )
+
+
 # --------------------------------------------------------------------------- the regressor
 
 
@@ -517,14 +560,18 @@ class ANFISRegressor:
                 f"`n_mfs` must be a positive int or a tuple of {d} positive ints (one per input), got {n!r}"
             )
         n_rules = int(np.prod(n_mfs))
-        if n_rules > _MAX_RULES:
+        if n_rules > _limits.MAX_ANFIS_RULES:
             raise SmarthandError(
-                f"`n_mfs` = {n!r} gives {n_rules} rules for {d} inputs, more than the {_MAX_RULES} allowed"
+                f"`n_mfs` = {n!r} gives {n_rules} rules for {d} inputs, more than the {_limits.MAX_ANFIS_RULES} allowed"
             )
         if self.mf not in MEMBERSHIP_FUNCTIONS:
             raise SmarthandError(f"`mf` must be one of {sorted(MEMBERSHIP_FUNCTIONS)}, got {self.mf!r}")
         if not isinstance(self.epochs, (int, np.integer)) or isinstance(self.epochs, bool) or self.epochs < 1:
             raise SmarthandError(f"`epochs` must be a positive int, got {self.epochs!r}")
+        if self.epochs > _limits.MAX_EPOCHS:
+            raise SmarthandError(
+                f"`epochs` must be at most {_limits.MAX_EPOCHS} (the limit MAX_EPOCHS), got {self.epochs}"
+            )
         checks = (
             ("initial_step", lambda v: v > 0, "> 0"),
             ("step_increase", lambda v: v >= 1, ">= 1"),
@@ -583,6 +630,13 @@ class ANFISRegressor:
         y = _check_y(y, "y", len(X))
         m, d = X.shape
         n_mfs, kind = self._validated(d)
+        entries = m * consequent_count(n_mfs)
+        if entries > _limits.MAX_DESIGN_ENTRIES:  # before the firing strengths and the design are allocated
+            raise SmarthandError(
+                f"`X` has {m} samples: with {int(np.prod(n_mfs))} rules on {d} inputs the design matrix would hold "
+                f"{entries:.3g} entries, more than the {_limits.MAX_DESIGN_ENTRIES:.0e} allowed (the limit "
+                f"MAX_DESIGN_ENTRIES): at most {_limits.MAX_DESIGN_ENTRIES // consequent_count(n_mfs)} samples"
+            )
         if (X_check is None) != (y_check is None):
             raise SmarthandError("`X_check` and `y_check` must be given together")
         lo, hi = X.min(axis=0), X.max(axis=0)
@@ -718,6 +772,7 @@ class ANFISRegressor:
             cls, meta, data, membership_functions=MEMBERSHIP_FUNCTIONS, prefix=prefix, where=where
         )
         model.rules_ = _rule_grid(model.n_mfs_)
+        _check_finite_on_training_range(model, prefix, where)
         return model
 
     def save(self, path: anfis_format.PathLike) -> None:

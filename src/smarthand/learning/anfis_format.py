@@ -27,13 +27,17 @@ that names the file and says what is wrong with it.
 from __future__ import annotations
 
 import json
+import math
 import os
+import zipfile
 from collections.abc import Mapping
 from typing import Any, BinaryIO
 
 import numpy as np
+from numpy.lib import format as npy_format
 from numpy.typing import NDArray
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 
 __all__ = [
@@ -101,15 +105,16 @@ def read_archive(path: PathLike, fmt: str) -> tuple[dict[str, Any], dict[str, ND
     Raises
     ------
     SmarthandError
-        If the file is missing, unreadable, not an ``.npz`` archive, holds
-        objects that need pickle, lacks a field, is of another format or
-        version, or its metadata are not a JSON object.
+        If the file is missing, unreadable, not an ``.npz`` archive, larger (or declaring arrays larger) than
+        `smarthand._limits.MAX_MODEL_BYTES`, holds objects that need pickle, lacks a field, is of another format
+        or version, or its metadata are not a JSON object.
     """
     is_file_object = hasattr(path, "read")
     where = f"`path` {getattr(path, 'name', '<file object>') if is_file_object else os.fspath(path)!r}"
     if not is_file_object and not os.path.isfile(path):
         raise SmarthandError(f"{where} is not a file")
     try:
+        _check_sizes(path, where, fmt)
         archive = np.load(path, allow_pickle=False)
         if not isinstance(archive, np.lib.npyio.NpzFile):
             raise SmarthandError(f"{where} is not a {fmt} file: not an .npz archive")
@@ -135,6 +140,60 @@ def read_archive(path: PathLike, fmt: str) -> tuple[dict[str, Any], dict[str, ND
     if not isinstance(meta, dict):
         raise SmarthandError(f"{where} is corrupt: its metadata is not a JSON object")
     return meta, data, where
+
+
+def _check_sizes(path: PathLike, where: str, fmt: str) -> None:
+    """Refuse, before anything is decompressed or allocated, an archive larger than `_limits.MAX_MODEL_BYTES`.
+
+    The file itself, the decompressed sizes its zip directory declares, and the array each member's header
+    declares (which `numpy.load` allocates before reading) are each bounded; a member whose header declares
+    more than the member holds is corrupt.
+    """
+    limit = _limits.MAX_MODEL_BYTES
+    if not hasattr(path, "read") and os.path.getsize(path) > limit:
+        raise SmarthandError(
+            f"{where} must hold at most {limit} bytes (the limit MAX_MODEL_BYTES), got {os.path.getsize(path)}"
+        )
+    start = path.tell() if hasattr(path, "read") else 0
+    try:
+        if not zipfile.is_zipfile(path):
+            if _starts_with(path, npy_format.MAGIC_PREFIX, start):  # refused unread: its header may declare anything
+                raise SmarthandError(f"{where} is not a {fmt} file: not an .npz archive")
+            return  # not an archive: numpy.load says what is wrong with it
+        with zipfile.ZipFile(path) as archive:
+            total = 0
+            for info in archive.infolist():
+                total += info.file_size
+                if total > limit:
+                    raise SmarthandError(
+                        f"{where} must declare at most {limit} bytes of arrays (the limit MAX_MODEL_BYTES), "
+                        f"got {total} or more"
+                    )
+                with archive.open(info) as member:
+                    version = npy_format.read_magic(member)
+                    read_header = npy_format.read_array_header_2_0 if version == (2, 0) else None
+                    read_header = npy_format.read_array_header_1_0 if version == (1, 0) else read_header
+                    if read_header is None:
+                        raise SmarthandError(f"{where} is not a readable {fmt} file (.npy version {version})")
+                    shape, _, dtype = read_header(member)
+                declared = math.prod(shape) * dtype.itemsize
+                if not dtype.hasobject and declared > info.file_size:
+                    name = info.filename.removesuffix(".npy")
+                    raise SmarthandError(
+                        f"{where} is corrupt: `{name}` declares shape {shape} ({declared} bytes), more than the "
+                        f"{info.file_size} bytes it holds"
+                    )
+    finally:
+        if hasattr(path, "seek"):
+            path.seek(start)
+
+
+def _starts_with(path: PathLike, prefix: bytes, start: int) -> bool:
+    if hasattr(path, "read"):
+        path.seek(start)
+        return path.read(len(prefix)) == prefix
+    with open(path, "rb") as fh:
+        return fh.read(len(prefix)) == prefix
 
 
 def regressor_record(model: Any, *, mf: str, prefix: str = "") -> tuple[dict[str, Any], dict[str, NDArray]]:
@@ -176,6 +235,32 @@ def regressor_record(model: Any, *, mf: str, prefix: str = "") -> tuple[dict[str
     return meta, {prefix + k: np.asarray(v, dtype=np.float64) for k, v in arrays.items()}
 
 
+#: Parameters of a membership function that divide the input, so that they must not be 0.
+_DIVISORS = ("a", "sigma")
+
+
+def _check_parameters(fields: Mapping[str, NDArray], columns: tuple[str, ...], prefix: str, where: str) -> None:
+    """Refuse a record whose prediction cannot be finite: non-finite parameters, a zero scale or width."""
+    for k in ("premises", "coef", "x_offset", "x_scale"):
+        arr = fields[k]
+        if not np.all(np.isfinite(arr)):
+            index = tuple(int(i) for i in np.argwhere(~np.isfinite(arr))[0])
+            raise SmarthandError(f"{where} is corrupt: `{prefix}{k}` must be finite, got {arr[index]} at index {index}")
+    bad = np.flatnonzero(fields["x_scale"] <= 0)
+    if len(bad):
+        raise SmarthandError(
+            f"{where} is corrupt: `{prefix}x_scale` must be > 0 (inputs are divided by it), "
+            f"got {fields['x_scale'][bad[0]]} at index {int(bad[0])}"
+        )
+    for j, name in enumerate(columns):
+        bad = np.flatnonzero(fields["premises"][:, j] == 0) if name in _DIVISORS else []
+        if len(bad):
+            raise SmarthandError(
+                f"{where} is corrupt: `{prefix}premises` column {j} ({name!r}, a width) must not be 0, "
+                f"got 0 at index ({int(bad[0])}, {j})"
+            )
+
+
 def regressor_from_record(
     cls: type,
     metadata: dict[str, Any],
@@ -212,7 +297,8 @@ def regressor_from_record(
     Raises
     ------
     SmarthandError
-        If an entry is missing or of the wrong type or shape.
+        If an entry is missing or of the wrong type or shape, or a parameter is not finite (a zero input
+        scale or membership width included).
     """
     try:
         params = dict(metadata["params"])
@@ -241,6 +327,7 @@ def regressor_from_record(
             raise SmarthandError(f"{where} is corrupt: `{k}` has shape {fields[k].shape}, expected {shape}")
     if not 0 <= best_epoch < max(n_iter, 1):
         raise SmarthandError(f"{where} is corrupt: best epoch {best_epoch} outside 0..{n_iter - 1}")
+    _check_parameters(fields, membership_functions[kind], prefix, where)
     model.premises_ = np.split(fields["premises"], np.cumsum(n_mfs)[:-1])
     model.coef_ = fields["coef"]
     model.x_offset_, model.x_scale_ = fields["x_offset"], fields["x_scale"]

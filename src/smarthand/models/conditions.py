@@ -23,11 +23,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field, fields, replace
 
+from smarthand._limits import MAX_RATE  # highest control rate accepted [Hz]
 from smarthand._validation import SmarthandError
 from smarthand.models.finger import Finger
-
-#: Highest control rate accepted [Hz] (the engine takes at least one RK4 step per sample).
-MAX_RATE = 1e6
 
 __all__ = ["Actuator", "Conditions", "Disturbance", "ModelError", "Sampling", "SensorNoise", "plant_finger"]
 

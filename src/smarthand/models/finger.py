@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError
 
 __all__ = ["Finger"]
@@ -23,6 +24,16 @@ def _vector(values, name: str, n: int | None = None, *, each: str = "") -> tuple
         if not np.isfinite(v):
             raise SmarthandError(f"`{name}[{i}]` must be finite, got {v}")
     return out
+
+
+def _check_links(values) -> None:
+    # before anything is converted: a sequence of 100 000 links is refused by its length alone
+    n = len(values) if hasattr(values, "__len__") else None
+    if n is not None and n > _limits.MAX_LINKS:
+        raise SmarthandError(
+            f"`lengths` must have at most {_limits.MAX_LINKS} links (the limit MAX_LINKS: deriving the dynamics "
+            f"of more takes minutes and gigabytes), got {n}"
+        )
 
 
 @dataclass(frozen=True)
@@ -44,7 +55,7 @@ class Finger:
     name : str
         A label, e.g. ``"thumb"``.
     lengths : tuple of float, shape (n,)
-        Link lengths :math:`L_k` [m], each > 0.
+        Link lengths :math:`L_k` [m], each > 0; ``1 <= n <= 5`` (`smarthand._limits.MAX_LINKS`).
     masses : tuple of float, shape (n,)
         Link masses :math:`m_k` [kg], each > 0.
     inertias : tuple of float, shape (n,)
@@ -74,6 +85,7 @@ class Finger:
     coupling: tuple[tuple[float, ...], ...] | None = field(default=None)
 
     def __post_init__(self) -> None:
+        _check_links(self.lengths)
         lengths = _vector(self.lengths, "lengths")
         n = len(lengths)
         if n < 1:

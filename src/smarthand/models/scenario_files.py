@@ -7,11 +7,14 @@ preset (`load_scenario`); the result is built and checked by
 
 from __future__ import annotations
 
+import os
+import stat
 import tomllib
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from smarthand import _limits
 from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.models.scenario_validation import scenario_from_dict
 
@@ -62,6 +65,25 @@ def _overlay(base: dict, top: dict) -> dict:
     return out
 
 
+def _read_bounded(path: Path) -> bytes:
+    """The bytes of `path`, at most `smarthand._limits.MAX_SCENARIO_BYTES` of them, whatever the file is.
+
+    A regular file is refused by its size; anything else (a FIFO, a device, a file still growing) is read up
+    to one byte past the limit, so that an endless one is cut off.
+    """
+    limit = _limits.MAX_SCENARIO_BYTES
+    with open(path, "rb") as fh:
+        info = os.fstat(fh.fileno())
+        size = info.st_size if stat.S_ISREG(info.st_mode) else 0
+        data = fh.read(limit + 1) if size <= limit else b""
+    if size > limit or len(data) > limit:
+        got = f"{size} bytes" if size > limit else "more"
+        raise ScenarioError(
+            [f"scenario file {str(path)!r} must hold at most {limit} bytes (the limit MAX_SCENARIO_BYTES), got {got}"]
+        )
+    return data
+
+
 def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> Scenario:
     """Read a TOML scenario file and merge it over a preset (default: the paper's scenario).
 
@@ -88,7 +110,7 @@ def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> S
         return scenario_from_dict(data)
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = _read_bounded(path).decode("utf-8")
     except OSError as exc:
         raise ScenarioError([f"cannot read scenario file {str(path)!r}: {exc.strerror}"]) from None
     except UnicodeDecodeError as exc:

@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand import _limits
+from smarthand._limits import MAX_ABS_TIME, MAX_SAMPLES
 from smarthand._validation import SmarthandError
 from smarthand.models.conditions import (
     Actuator,
@@ -50,24 +52,22 @@ __all__ = ["ATOL_RANGE", "MAX_ABS_TIME", "MAX_SAMPLES", "RTOL_RANGE", "SCHEMA_VE
 #: Version of the scenario format; a mapping must state this one (the defaults do).
 SCHEMA_VERSION = 1
 
-#: Largest |time| accepted [s]: beyond it the cubic's time matrix (eq. 5) loses all precision.
-MAX_ABS_TIME = 1e6
+# MAX_ABS_TIME (largest |time| [s]) and MAX_SAMPLES (output samples of one run) live in `smarthand._limits`.
 #: Admissible integrator tolerances.
 RTOL_RANGE = (1e-13, 0.1)
 ATOL_RANGE = (1e-20, 1.0)
-#: Most output samples one run may write.
-MAX_SAMPLES = 10_000_000
-#: Rules for the options of the inverse-kinematics methods (``[ik.<method>]``); they mirror the
-#: solvers' own checks so that a bad option is refused before any work starts.
-_IK_OPTIONS: dict[str, tuple[str, Any]] = {
-    "seed": ("int", 0),
-    "n_train": ("int", 1),
-    "epochs": ("int", 1),
-    "popsize": ("int", 1),
-    "maxiter": ("int", 1),
-    "n_mfs": ("ints", 1),
-    "mf": ("choice", ("gauss", "gbell")),
-    "inputs": ("choice", ("stretch", "polar", "cartesian")),
+#: Rules for the options of the inverse-kinematics methods (``[ik.<method>]``): the kind, the minimum and the
+#: name of the limit in `smarthand._limits` (None: no upper limit); they mirror the solvers' own checks so that
+#: a bad option is refused before any work starts.
+_IK_OPTIONS: dict[str, tuple[str, Any, str | None]] = {
+    "seed": ("int", 0, None),
+    "n_train": ("int", 1, "MAX_TRAINING_SAMPLES"),
+    "epochs": ("int", 1, "MAX_EPOCHS"),
+    "popsize": ("int", 1, "MAX_POPSIZE"),
+    "maxiter": ("int", 1, "MAX_GENERATIONS"),
+    "n_mfs": ("ints", 1, "MAX_ANFIS_RULES"),
+    "mf": ("choice", ("gauss", "gbell"), None),
+    "inputs": ("choice", ("stretch", "polar", "cartesian"), None),
 }
 
 
@@ -129,9 +129,14 @@ class _Checker:
             self.fail(where, f"must be >= 0, got {value!r}")
         return v
 
-    def integer(self, value: Any, where: str, *, minimum: int) -> int:
+    def integer(self, value: Any, where: str, *, minimum: int, limit: str | None = None) -> int:
+        """`value` if it is an integer >= `minimum` and at most the `smarthand._limits` constant named `limit`."""
         if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
             self.fail(where, f"must be an integer >= {minimum}, got {_short(value)}")
+            return minimum
+        maximum = None if limit is None else getattr(_limits, limit)
+        if maximum is not None and value > maximum:
+            self.fail(where, f"must be at most {maximum} (the limit {limit}), got {_short(value)}")
             return minimum
         return value
 
@@ -220,6 +225,13 @@ def _finger(ck: _Checker, name: str, f: dict[str, Any]) -> tuple[int, FingerSetu
     """Check one finger's table; return its number of joints (0 if unknown) and its setup if valid."""
     where = f"fingers.{name}"
     n_errors = len(ck.errors)
+    if isinstance(f["lengths"], list) and len(f["lengths"]) > _limits.MAX_LINKS:
+        # refused by its size alone: every other key of the finger is sized by it (its LQR weights are 2n x 2n)
+        ck.fail(
+            f"{where}.lengths",
+            f"must list at most {_limits.MAX_LINKS} link lengths (the limit MAX_LINKS), got {len(f['lengths'])}",
+        )
+        return 0, None
     lengths = ck.vector(f["lengths"], f"{where}.lengths", positive=True)
     n = len(lengths)
     if n == 0:
@@ -310,23 +322,51 @@ def _ik(ck: _Checker, ik_raw: dict[str, Any]) -> tuple[str, dict[str, dict[str, 
         if method == "hybrid":
             continue
         options[method] = {}
+        n_errors = len(ck.errors)
         for key, value in opts.items():
             where = f"ik.{method}.{key}"
-            kind, arg = _IK_OPTIONS.get(key, ("any", None))
+            kind, arg, limit = _IK_OPTIONS.get(key, ("any", None, None))
             if kind == "int":
-                value = ck.integer(value, where, minimum=arg)
+                value = ck.integer(value, where, minimum=arg, limit=limit)
             elif kind == "ints" and isinstance(value, list) and 1 <= len(value) <= 2:
-                value = tuple(ck.integer(v, f"{where}[{k}]", minimum=arg) for k, v in enumerate(value))
+                value = tuple(ck.integer(v, f"{where}[{k}]", minimum=arg, limit=limit) for k, v in enumerate(value))
             elif kind == "ints" and isinstance(value, list):
                 ck.fail(
                     where, f"must be an integer >= {arg} or a list of one per input (2 inputs), got {_short(value)}"
                 )
             elif kind == "ints":
-                value = (ck.integer(value, where, minimum=arg),)
+                value = (ck.integer(value, where, minimum=arg, limit=limit),)
             elif kind == "choice":
                 value = ck.string(value, where, arg)
             options[method][key] = value
+        if method == "anfis" and len(ck.errors) == n_errors:
+            _anfis_training_set(ck, options[method])
     return hybrid, options
+
+
+def _anfis_training_set(ck: _Checker, opts: dict[str, Any]) -> None:
+    """``ik.anfis.n_train`` against the networks it trains: enough samples to fit, few enough to fit in memory."""
+    if "n_train" not in opts or "n_mfs" not in opts:
+        return
+    m, n_mfs = opts["n_train"], opts["n_mfs"]
+    n_mfs = n_mfs * 2 if len(n_mfs) == 1 else n_mfs  # one entry: the same on both inputs
+    rules = math.prod(n_mfs)
+    consequents = rules * (len(n_mfs) + 1)  # a first-order rule on d inputs has d + 1 (smarthand.learning.anfis)
+    least = _limits.MIN_SAMPLES_PER_CONSEQUENT * consequents
+    if m < least:
+        ck.fail(
+            "ik.anfis.n_train",
+            f"must be at least {least} for networks of {rules} rules on 2 inputs (ik.anfis.n_mfs = {list(n_mfs)}): "
+            f"{_limits.MIN_SAMPLES_PER_CONSEQUENT} per consequent parameter (the limit MIN_SAMPLES_PER_CONSEQUENT; "
+            f"with fewer, least squares interpolates the samples), got {m}",
+        )
+    elif m * consequents > _limits.MAX_DESIGN_ENTRIES:
+        ck.fail(
+            "ik.anfis.n_train",
+            f"must be at most {_limits.MAX_DESIGN_ENTRIES // consequents} for networks of {rules} rules on 2 inputs "
+            f"(ik.anfis.n_mfs = {list(n_mfs)}): the design matrix, n_train x {consequents}, may hold "
+            f"{_limits.MAX_DESIGN_ENTRIES:.0e} entries (the limit MAX_DESIGN_ENTRIES), got {m}",
+        )
 
 
 def _pid_gains(ck: _Checker, raw: dict[str, Any], where: str, keys: tuple[str, ...] = ("kp", "ki", "kd")) -> PIDGains:
@@ -355,8 +395,8 @@ def _pid_tuning(ck: _Checker, raw: dict[str, Any]) -> PIDTuning:
             ck.fail(where, f"must be [low, high] with low < high, got [{lo}, {hi}]")
         bounds.append((lo, hi))
     seed = ck.integer(raw["seed"], "controllers.pid_ga.seed", minimum=0)
-    popsize = ck.integer(raw["popsize"], "controllers.pid_ga.popsize", minimum=1)
-    maxiter = ck.integer(raw["maxiter"], "controllers.pid_ga.maxiter", minimum=1)
+    popsize = ck.integer(raw["popsize"], "controllers.pid_ga.popsize", minimum=1, limit="MAX_POPSIZE")
+    maxiter = ck.integer(raw["maxiter"], "controllers.pid_ga.maxiter", minimum=1, limit="MAX_GENERATIONS")
     return PIDTuning(*bounds, seed=seed, popsize=popsize, maxiter=maxiter)
 
 
@@ -428,11 +468,22 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if not (isinstance(compare, list) and compare and all(isinstance(c, str) for c in compare)):
         ck.fail("controllers.compare", f"must be a non-empty list of controller names, got {_short(compare)}")
         compare = []
+    for i, name in enumerate(compare):
+        if name in compare[:i]:
+            first = compare.index(name)
+            ck.fail(f"controllers.compare[{i}]", f"{name!r} is listed twice (also controllers.compare[{first}])")
     pid = _pid_gains(ck, ctl["pid"], "controllers.pid")
     pd = _pid_gains(ck, ctl["pd"], "controllers.pd", ("kp", "kd"))
     pid_torque = _joint_gains(ck, ctl["pid_torque"], sizes)
     pid_ga = _pid_tuning(ck, ctl["pid_ga"])
     conditions = _conditions(ck, raw["conditions"])
+    delay = conditions.control.delay
+    if math.isfinite(t0) and math.isfinite(tf) and tf > t0 and delay >= tf - t0:
+        ck.fail(
+            "conditions.control.delay",
+            f"must be shorter than the motion, tf - t0 = {tf - t0:g} s (a command would reach the actuator "
+            f"after tf), got {delay:g} s",
+        )
     for name, setup in fingers.items():  # the plant under the model error must be a finger too
         try:
             plant_finger(setup.finger, conditions.model)

@@ -7,7 +7,7 @@ run gives, and its tracking metrics).
 """
 
 from smarthand.simulation.closed_loop import simulate, simulate_scenario
-from smarthand.simulation.compiled import BatchResult, BatchRun, simulate_batch, simulate_compiled
+from smarthand.simulation.compiled import BatchResult, BatchRun, RunMetric, simulate_batch, simulate_compiled
 from smarthand.simulation.metrics import METRIC_NAMES, Metrics, settling_time, tracking_metrics
 from smarthand.simulation.preparation import (
     check_reachability,
@@ -24,6 +24,7 @@ __all__ = [
     "BatchResult",
     "BatchRun",
     "Metrics",
+    "RunMetric",
     "SimulationDivergedError",
     "SimulationResult",
     "check_reachability",

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.controllers import Controller, make_controller
 from smarthand.dynamics.numeric import forward_dynamics
@@ -24,7 +25,7 @@ from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
 from smarthand.models.scenario_validation import MAX_SAMPLES
 from smarthand.simulation.grid import output_times
-from smarthand.simulation.preparation import scenario_reference
+from smarthand.simulation.preparation import run_bytes, scenario_reference
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationDivergedError, SimulationResult, divergence_message
 
 __all__ = ["simulate", "simulate_scenario"]
@@ -92,12 +93,17 @@ def simulate(
     Returns
     -------
     SimulationResult
+        With ``success`` False and what was integrated if the integrator failed, or stopped after
+        `smarthand._limits.MAX_ADAPTIVE_EVALUATIONS` evaluations of the closed loop.
 
     Raises
     ------
     SimulationDivergedError
         If the state becomes non-finite or the torque exceeds `max_torque`,
         naming the time and the quantity.
+    SmarthandError
+        If the output samples would need more memory than `smarthand._limits.MAX_RUN_BYTES`, or the disturbance
+        makes more than `smarthand._limits.MAX_ADAPTIVE_DISTURBANCE_PERIODS` periods over the horizon.
     """
     n = finger.n_joints
     q0 = as_array(q0, "q0", (n,))
@@ -112,11 +118,41 @@ def simulate(
     if disturbance is not None and not isinstance(disturbance, Disturbance):
         raise SmarthandError(f"`disturbance` must be a Disturbance or None, got {type(disturbance).__name__}")
     d = disturbance or Disturbance()
+    samples = int((tf - t0) / dt_out) + 2
+    if run_bytes(n, stages=0, samples=samples, adaptive=True) > _limits.MAX_RUN_BYTES:
+        per = run_bytes(n, stages=0, samples=1, adaptive=True)
+        raise SmarthandError(
+            f"`dt_out` = {dt_out:g} s gives {samples} output samples, which would need about "
+            f"{samples * per / 2**30:.3g} GiB on the SciPy route, more than the {_limits.MAX_RUN_BYTES / 2**30:g} GiB "
+            f"allowed (the limit MAX_RUN_BYTES): at least {(tf - t0) * per / _limits.MAX_RUN_BYTES:.3g} s"
+        )
+    periods = d.frequency * (tf - t0)
+    if d.amplitude > 0 and periods > _limits.MAX_ADAPTIVE_DISTURBANCE_PERIODS:
+        raise SmarthandError(
+            f"conditions.disturbance.frequency: {d.frequency:g} Hz makes {periods:.4g} periods over the "
+            f"{tf - t0:g} s motion; the adaptive SciPy route resolves at most "
+            f"{_limits.MAX_ADAPTIVE_DISTURBANCE_PERIODS} (the limit MAX_ADAPTIVE_DISTURBANCE_PERIODS; about 150 "
+            f"evaluations each), so at most {_limits.MAX_ADAPTIVE_DISTURBANCE_PERIODS / (tf - t0):.4g} Hz: use the "
+            f"compiled engine with a step of at most "
+            f"{1.0 / (_limits.MIN_STEPS_PER_DISTURBANCE_PERIOD * d.frequency):.3g} s, or a lower frequency"
+        )
+    budget = _limits.MAX_ADAPTIVE_EVALUATIONS
+    evaluations = [0, math.inf]  # the count, and the end of the step after which it went over the budget
 
     def dist(t: float) -> float:
         return d.constant + d.amplitude * math.sin(2 * math.pi * d.frequency * t)
 
+    def over_budget(t: float, y: NDArray[np.float64]) -> float:
+        # a terminal event: 1 within the budget; first called past it at the end of a step, which it then
+        # marks as its root (the root finding that follows sees stop - t >= 0 over that step)
+        if evaluations[0] > budget and evaluations[1] == math.inf:
+            evaluations[1] = t
+        return evaluations[1] - t if evaluations[1] < math.inf else 1.0
+
+    over_budget.terminal = True  # type: ignore[attr-defined]
+
     def rhs(t: float, y: NDArray[np.float64]) -> NDArray[np.float64]:
+        evaluations[0] += 1
         q, dq, z = y[:n], y[n : 2 * n], y[2 * n :]
         ref = tuple(r for r in reference(t))
         tau = controller.torque(t, q, dq, ref, z)
@@ -126,8 +162,19 @@ def simulate(
 
     t_out = output_times(t0, tf, dt_out)
     y0 = np.concatenate([q0, dq0, np.zeros(nz)])
-    sol = solve_ivp(rhs, (t0, tf), y0, method=method, rtol=rtol, atol=atol, t_eval=t_out, dense_output=False)
-    if not sol.success:
+    sol = solve_ivp(
+        rhs, (t0, tf), y0, method=method, rtol=rtol, atol=atol, t_eval=t_out, dense_output=False, events=over_budget
+    )
+    success, message = bool(sol.success), str(sol.message)
+    if sol.status == 1:  # the budget ran out
+        success = False
+        message = (
+            f"stopped at t = {sol.t_events[0][0]:.6g} s after {evaluations[0]} evaluations of the closed loop, "
+            f"more than the {budget} allowed (the limit MAX_ADAPTIVE_EVALUATIONS): the adaptive route cannot "
+            "resolve this closed loop in reasonable time (a stiff gain or a fast disturbance); use the compiled "
+            "engine"
+        )
+    if not success:
         # keep what was integrated (possibly nothing); the result reports the failure
         t_out = np.asarray(sol.t, dtype=float)
     Y = np.asarray(sol.y, dtype=float).reshape(len(y0), len(t_out)).T
@@ -145,8 +192,8 @@ def simulate(
         q=q,
         dq=dq,
         tau=np.clip(tau.reshape(len(t_out), n), -torque_limit, torque_limit),
-        success=bool(sol.success),
-        message=str(sol.message),
+        success=success,
+        message=message,
         nfev=int(sol.nfev),
     )
 

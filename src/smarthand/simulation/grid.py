@@ -9,13 +9,11 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand._limits import MAX_STEPS  # most RK4 steps of one run (see smarthand._limits)
 from smarthand._validation import SmarthandError
 from smarthand.models.conditions import Conditions
 
 __all__ = ["MAX_STEPS", "StepGrid", "check_positive", "control_step", "output_times", "step_grid"]
-
-#: Most RK4 steps of one run (its stage tables then hold about 2e6 x (3n + 2n^2) numbers).
-MAX_STEPS = 2_000_000
 
 
 def check_positive(value: float, name: str, unit: str, *, allow_inf: bool = False) -> float:

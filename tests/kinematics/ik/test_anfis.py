@@ -227,3 +227,57 @@ def test_training_report_says_how_learning_ended():
     assert not solver.training.success and "non-finite" in solver.training.message
     solver.models[0].train_error_ = np.array([1.0, 2.0])
     assert not solver.training.success and "grew over the epochs for network(s) [0]" in solver.training.message
+
+
+# --- training sets too small for the networks, or too large for memory (smarthand._limits) -----------------------
+
+
+@pytest.mark.parametrize(
+    ("options", "match"),
+    [
+        # one sample used to "converge" to RMSE 0 and fail later as a path leaving the workspace at t = 0 s
+        (
+            {"n_train": 1},
+            r"^`n_train` must be at least 96 for networks of 16 rules on 2 inputs \(`n_mfs` = \(16, 1\)\): 2 samples "
+            r"per consequent parameter \(the limit MIN_SAMPLES_PER_CONSEQUENT; with fewer, least squares "
+            r"interpolates the samples\), got 1$",
+        ),
+        ({"n_train": 95}, r"at least 96 .*got 95$"),
+        ({"n_train": 100, "n_mfs": 6}, r"at least 216 for networks of 36 rules on 2 inputs \(`n_mfs` = \(6, 6\)\)"),
+        ({"n_train": 10**24}, r"^`n_train` must be at most 1000000 \(the limit MAX_TRAINING_SAMPLES\), got 10{24}$"),
+    ],
+)
+def test_a_training_set_must_fit_the_networks(options, match):
+    with pytest.raises(SmarthandError, match=match):
+        ANFISIK(paper_thumb(), **options)
+
+
+def test_a_training_set_must_fit_in_memory(monkeypatch):
+    from smarthand import _limits
+
+    thumb = paper_thumb()  # (read from the paper's scenario, whose 2000 samples the lowered limit would refuse)
+    monkeypatch.setattr(_limits, "MAX_DESIGN_ENTRIES", 10_000)  # 208 samples of the default 48 consequents
+    with pytest.raises(
+        SmarthandError,
+        match=r"^`n_train` must be at most 208 for networks of 16 rules on 2 inputs \(`n_mfs` = \(16, 1\)\): the "
+        r"design matrix, n_train x 48, may hold 1e\+04 entries \(the limit MAX_DESIGN_ENTRIES\), got 300$",
+    ):
+        ANFISIK(thumb, n_train=300, epochs=1)
+
+
+def test_the_smallest_training_set_trains():
+    solver = ANFISIK(paper_thumb(), n_mfs=(4, 1), epochs=2, n_train=24)
+    assert solver.training.epochs == (2, 2)
+
+
+def test_a_saved_solver_with_nan_coefficients_is_refused_at_load(tmp_path):
+    path = tmp_path / "thumb.npz"
+    ANFISIK(paper_thumb(), **SMALL_IK).save(path)
+    with np.load(path) as data:
+        arrays = {k: data[k] for k in data.files}
+    arrays["model1.coef"] = arrays["model1.coef"].copy()
+    arrays["model1.coef"][0, 0] = np.nan
+    with open(path, "wb") as fh:
+        np.savez(fh, **arrays)
+    with pytest.raises(SmarthandError, match=r"is corrupt: `model1\.coef` must be finite, got nan at index \(0, 0\)$"):
+        ANFISIK.load(path)

@@ -21,10 +21,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smarthand import _limits
 from smarthand._validation import SmarthandError, as_array
 from smarthand.kinematics.forward import forward_kinematics
 from smarthand.kinematics.ik.base import IKResult, PathIndependent, make_result, register_ik_method
 from smarthand.learning import ANFISRegressor
+from smarthand.learning.anfis import consequent_count
 from smarthand.learning.anfis_format import PathLike, read_archive, write_archive
 from smarthand.models.finger import Finger
 
@@ -98,6 +100,38 @@ class TrainingReport:
     epochs: tuple[int, ...]
 
 
+def _check_training_set(n_train: int, n_mfs: Any) -> None:
+    """Refuse a training set too small for the networks (they would interpolate it) or too large for memory.
+
+    Checked before any sample is drawn; `n_mfs` that `ANFISRegressor` would refuse are left to it.
+    """
+    if n_train > _limits.MAX_TRAINING_SAMPLES:
+        raise SmarthandError(
+            f"`n_train` must be at most {_limits.MAX_TRAINING_SAMPLES} (the limit MAX_TRAINING_SAMPLES), got {n_train}"
+        )
+    if isinstance(n_mfs, (int, np.integer)) and not isinstance(n_mfs, bool):
+        n_mfs = (int(n_mfs),) * 2
+    if not (
+        isinstance(n_mfs, (tuple, list)) and len(n_mfs) == 2 and all(isinstance(v, (int, np.integer)) for v in n_mfs)
+    ):
+        return
+    consequents = consequent_count(n_mfs)
+    rules = consequents // 3
+    least = _limits.MIN_SAMPLES_PER_CONSEQUENT * consequents
+    if n_train < least:
+        raise SmarthandError(
+            f"`n_train` must be at least {least} for networks of {rules} rules on 2 inputs (`n_mfs` = "
+            f"{tuple(n_mfs)}): {_limits.MIN_SAMPLES_PER_CONSEQUENT} samples per consequent parameter (the limit "
+            f"MIN_SAMPLES_PER_CONSEQUENT; with fewer, least squares interpolates the samples), got {n_train}"
+        )
+    if n_train * consequents > _limits.MAX_DESIGN_ENTRIES:
+        raise SmarthandError(
+            f"`n_train` must be at most {_limits.MAX_DESIGN_ENTRIES // consequents} for networks of {rules} rules "
+            f"on 2 inputs (`n_mfs` = {tuple(n_mfs)}): the design matrix, n_train x {consequents}, may hold "
+            f"{_limits.MAX_DESIGN_ENTRIES:.0e} entries (the limit MAX_DESIGN_ENTRIES), got {n_train}"
+        )
+
+
 @register_ik_method("anfis")
 class ANFISIK(PathIndependent):
     r"""Inverse kinematics by ANFIS networks, one per independent coordinate.
@@ -127,7 +161,9 @@ class ANFISIK(PathIndependent):
     epochs : int
         Epochs of hybrid learning per network.
     n_train : int
-        Number of training samples.
+        Number of training samples: at least two per consequent parameter of a network
+        (`smarthand._limits.MIN_SAMPLES_PER_CONSEQUENT`: 96 for the default 16 x 1 rules on 2 inputs), at most
+        `smarthand._limits.MAX_TRAINING_SAMPLES` and `smarthand._limits.MAX_DESIGN_ENTRIES` / consequents.
     inputs : {"stretch", "polar", "cartesian"}
         Transform of the target :math:`(x, y)`, relative to the base, fed to the
         networks: ``"cartesian"`` is :math:`(x, y)`; ``"polar"`` is
@@ -198,6 +234,7 @@ class ANFISIK(PathIndependent):
         if models is None:
             if not isinstance(n_train, (int, np.integer)) or isinstance(n_train, bool) or n_train < 1:
                 raise SmarthandError(f"`n_train` must be a positive int, got {n_train!r}")
+            _check_training_set(int(n_train), n_mfs)
             box = finger.independent_limits
             if not np.all(np.isfinite(box)):
                 raise SmarthandError(

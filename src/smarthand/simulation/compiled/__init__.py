@@ -7,7 +7,7 @@ receive, by name) and ``kernels.py`` (the compiled loops themselves, a
 template copied into the on-disk cache).
 """
 
-from smarthand.simulation.compiled.batch import BatchResult, BatchRun, simulate_batch
+from smarthand.simulation.compiled.batch import BatchResult, BatchRun, RunMetric, simulate_batch
 from smarthand.simulation.compiled.single import SAMPLING_MODES, PreparedRun, prepare_run, simulate_compiled
 from smarthand.simulation.grid import StepGrid, step_grid
 
@@ -16,6 +16,7 @@ __all__ = [
     "BatchResult",
     "BatchRun",
     "PreparedRun",
+    "RunMetric",
     "StepGrid",
     "prepare_run",
     "simulate_batch",

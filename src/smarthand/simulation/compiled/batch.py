@@ -30,7 +30,7 @@ from smarthand.simulation.metrics import METRIC_NAMES, Metrics
 from smarthand.simulation.preparation import scenario_reference
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationResult
 
-__all__ = ["BatchResult", "BatchRun", "simulate_batch"]
+__all__ = ["BatchResult", "BatchRun", "RunMetric", "simulate_batch"]
 
 
 @dataclass(frozen=True)
@@ -62,6 +62,90 @@ class BatchRun:
     def key(self) -> str:
         """``"controller/finger"``."""
         return f"{self.controller}/{self.finger}"
+
+
+@dataclass(frozen=True, eq=False)
+class RunMetric:
+    """One summary metric of every run of a batch, labelled: which run (its key), which joint.
+
+    Array access stays: ``np.asarray(m)`` and ``m[i, j]`` are those of `values`. By key, ``m["lqr/index"]``
+    is the run's metric per joint, without padding (for a key that names one run of the batch); `items`
+    gives ``(key, per-joint values)`` for every run in order, repeated keys included.
+
+    Attributes
+    ----------
+    name : str
+        One of `METRIC_NAMES`.
+    keys : tuple of str
+        ``"controller/finger"`` per run.
+    joints : tuple of str
+        The columns of `values`: ``"q1"``, ..., ``"q<n_max>"``.
+    n_joints : ndarray of int, shape (R,)
+        Joints of each run's finger.
+    values : ndarray, shape (R, n_max)
+        Read-only; NaN for joints a finger does not have and for failed runs. Unit: the metric's
+        (see `smarthand.simulation.metrics`).
+    """
+
+    name: str
+    keys: tuple[str, ...]
+    joints: tuple[str, ...]
+    n_joints: NDArray[np.int64]
+    values: NDArray[np.float64]
+
+    def __array__(self, dtype=None, copy=None) -> NDArray:
+        if copy:
+            return np.array(self.values, dtype=dtype)
+        return np.asarray(self.values, dtype=dtype)
+
+    def __len__(self) -> int:
+        return len(self.keys)
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(R, n_max)``, that of `values`."""
+        return self.values.shape
+
+    def __getitem__(self, index):
+        if isinstance(index, str):
+            return self.run(self._position(index))
+        return self.values[index]
+
+    def _position(self, key: str) -> int:
+        where = [i for i, k in enumerate(self.keys) if k == key]
+        if len(where) != 1:
+            found = f"names runs {where}" if where else "names no run"
+            raise SmarthandError(
+                f"`key` {key!r} {found} of the batch: index by position (metric[i]) or use items(); "
+                f"keys: {sorted(set(self.keys))}"
+            )
+        return where[0]
+
+    def run(self, i: int) -> NDArray[np.float64]:
+        """Run `i`'s metric per joint of its finger, shape (n_joints[i],).
+
+        Parameters
+        ----------
+        i : int
+            Run index.
+        """
+        return self.values[i, : int(self.n_joints[i])]
+
+    def items(self) -> list[tuple[str, NDArray[np.float64]]]:
+        """``(key, metric per joint)`` for every run, in input order (keys may repeat)."""
+        return [(k, self.run(i)) for i, k in enumerate(self.keys)]
+
+    def as_dict(self) -> dict[str, NDArray[np.float64]]:
+        """``key -> metric per joint``, for a batch whose keys are distinct (else `SmarthandError`)."""
+        for key in self.keys:
+            self._position(key)
+        return dict(self.items())
+
+    def __repr__(self) -> str:
+        width = max([len("run"), *map(len, self.keys)])
+        head = f"{'run':<{width}}  " + "  ".join(f"{j:>10}" for j in self.joints)
+        rows = [f"{k:<{width}}  " + "  ".join(f"{v:>10.4g}" for v in values) for k, values in self.items()]
+        return "\n".join([f"{self.name}:", head, *rows])
 
 
 @dataclass(frozen=True)
@@ -96,17 +180,25 @@ class BatchResult:
     def __len__(self) -> int:
         return len(self.keys)
 
-    def metric(self, name: str) -> NDArray[np.float64]:
-        """One metric for every run and joint, shape (R, n_max).
+    def metric(self, name: str) -> RunMetric:
+        """One metric for every run and joint, labelled by run key and joint.
 
         Parameters
         ----------
         name : str
             One of `METRIC_NAMES`.
+
+        Returns
+        -------
+        RunMetric
+            ``m["pid/thumb"]``: that run's values per joint; ``np.asarray(m)``: shape (R, n_max), NaN-padded.
         """
         if name not in METRIC_NAMES:
             raise SmarthandError(f"`name` must be one of {list(METRIC_NAMES)}, got {name!r}")
-        return self.values[:, METRIC_NAMES.index(name), :]
+        values = self.values[:, METRIC_NAMES.index(name), :].view()
+        values.flags.writeable = False
+        joints = tuple(f"q{j + 1}" for j in range(values.shape[1]))
+        return RunMetric(name=name, keys=self.keys, joints=joints, n_joints=self.n_joints, values=values)
 
     def metrics(self, i: int) -> Metrics:
         """The `Metrics` of run `i`.
@@ -188,6 +280,8 @@ def simulate_batch(
     >>> batch = simulate_batch([BatchRun(sc, f, c) for f in ("thumb", "index") for c in ("pid", "lqr")])
     >>> batch.metric("overshoot_pct").shape    # 4 runs, up to 3 joints
     (4, 3)
+    >>> batch.metric("overshoot_pct")["pid/thumb"].shape    # the thumb's two joints
+    (2,)
     """
     start = time.perf_counter()
     import numba

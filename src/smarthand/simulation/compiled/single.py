@@ -57,7 +57,7 @@ from smarthand.simulation.compiled.kernel_module import kernels
 from smarthand.simulation.compiled.layout import condition_vector, kernel_conditions_active, plant_vector
 from smarthand.simulation.compiled.tables import reference_table
 from smarthand.simulation.grid import StepGrid, check_positive, control_step, step_grid
-from smarthand.simulation.preparation import scenario_reference
+from smarthand.simulation.preparation import check_compiled_run, scenario_reference
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationDivergedError, SimulationResult, divergence_message
 
 __all__ = ["SAMPLING_MODES", "compiled_result", "simulate_compiled"]
@@ -301,8 +301,9 @@ def prepare_run(
     n = setup.finger.n_joints
     d_out = dt_out or scenario.dt_out
     grid = step_grid(scenario.t0, scenario.tf, dt=control_step(dt, cond, d_out, zoh), dt_out=d_out)
-    outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
     ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
+    check_compiled_run(scenario, finger_name, controller_name, conditions=cond, grid=grid, zoh=zoh, reference=ref)
+    outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
     table = reference_table(ref, grid.stage_times, n)
     pm = dynamics_parameters(setup.finger, g=scenario.gravity)
     g_plant = scenario.gravity if plant_gravity is None else float(plant_gravity)

@@ -1,0 +1,116 @@
+"""Signals as the command line treats them: Ctrl-C, SIGTERM and SIGHUP all end a command the same clean way.
+
+`handled_signals` wraps a whole command (in `smarthand.cli.main.main`): each of SIGINT, SIGTERM and SIGHUP
+raises `Interrupted`, a `KeyboardInterrupt`, so that every cleanup that runs for Ctrl-C (the temporary
+outputs removed by `smarthand.cli.atomic`) runs for the other two as well; `interruption` gives the one line
+and the exit code (128 + the signal's number: 130, 143, 129). `uninterrupted` holds the three over a few
+renames, so that outputs appear all together or not at all.
+
+Only the standard library: the console script imports this before anything heavy, so that a signal during
+the imports of NumPy and Numba is handled like any other.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+
+__all__ = ["HANDLED_SIGNALS", "Interrupted", "handled_signals", "interruption", "uninterrupted"]
+
+#: The signals that end a command cleanly (SIGHUP where the platform has it).
+HANDLED_SIGNALS: tuple[int, ...] = tuple(
+    getattr(signal, name) for name in ("SIGINT", "SIGTERM", "SIGHUP") if hasattr(signal, name)
+)
+
+_WHAT = {"SIGINT": "interrupted", "SIGTERM": "terminated (SIGTERM)", "SIGHUP": "hung up (SIGHUP)"}
+
+
+class Interrupted(KeyboardInterrupt):
+    """A command ended by a signal; a `KeyboardInterrupt`, so it unwinds exactly as Ctrl-C does.
+
+    Parameters
+    ----------
+    signum : int
+        The signal's number.
+    """
+
+    def __init__(self, signum: int) -> None:
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise(signum: int, frame: object) -> None:
+    raise Interrupted(signum)
+
+
+def _on_main_thread() -> bool:
+    # Python runs signal handlers in the main thread only, and only the main thread may install them
+    return threading.current_thread() is threading.main_thread()
+
+
+@contextlib.contextmanager
+def handled_signals() -> Iterator[None]:
+    """Within the block, SIGINT, SIGTERM and SIGHUP raise `Interrupted`; the previous handlers come back after.
+
+    A signal the parent process set to be ignored (``nohup``, a background job of a script) stays ignored.
+    Outside the main thread this does nothing.
+    """
+    if not _on_main_thread():
+        yield
+        return
+    previous: dict[int, object] = {}
+    try:
+        for sig in HANDLED_SIGNALS:
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                previous[sig] = signal.signal(sig, _raise)
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+
+
+def interruption(exc: KeyboardInterrupt) -> tuple[str, int]:
+    """The line to print and the exit code for a command ended by `exc`.
+
+    Parameters
+    ----------
+    exc : KeyboardInterrupt
+        An `Interrupted` (its signal) or a plain `KeyboardInterrupt` (Ctrl-C).
+
+    Returns
+    -------
+    line : str
+        ``"smarthand: interrupted; no partial output was kept"``, or ``terminated (SIGTERM)``, ``hung up (SIGHUP)``.
+    code : int
+        128 + the signal's number: 130 (SIGINT), 143 (SIGTERM), 129 (SIGHUP).
+    """
+    signum = getattr(exc, "signum", signal.SIGINT)
+    what = _WHAT.get(signal.Signals(signum).name, f"ended by signal {signum}")
+    return f"smarthand: {what}; no partial output was kept", 128 + int(signum)
+
+
+@contextlib.contextmanager
+def uninterrupted() -> Iterator[None]:
+    """Hold SIGINT, SIGTERM and SIGHUP over a few renames, so that outputs appear all together or not at all.
+
+    A signal that arrives inside the block is recorded (Python runs handlers in the main thread, whichever
+    thread the signal hits) and delivered again, to the handler in place before the block, once the block is
+    done: under `handled_signals` it then raises `Interrupted`. Outside the main thread this does nothing.
+    """
+    if not _on_main_thread():
+        yield
+        return
+    held: list[int] = []
+    previous: dict[int, object] = {}
+    try:
+        for sig in HANDLED_SIGNALS:
+            if signal.getsignal(sig) is not signal.SIG_IGN:
+                previous[sig] = signal.signal(sig, lambda signum, frame: held.append(signum))
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        if held:
+            signal.raise_signal(held[0])
