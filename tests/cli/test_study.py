@@ -222,11 +222,11 @@ def test_studies_too_large_are_refused_under_a_memory_limit(tmp_path, args, matc
 
 
 def test_a_step_too_long_for_the_controller_is_refused_naming_the_flag(tmp_path, capsys):
-    args = ["study", "robustness", "--n", "2", "--controllers", "pid_torque", "--fingers", "index", "--dt", "0.005"]
+    args = ["study", "robustness", "--n", "2", "--controllers", "pid_torque", "--fingers", "index", "--dt", "0.01"]
     assert main([*args, "--config", short_config(tmp_path), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(
-        "smarthand: error: --dt: the RK4 step 0.005 s is too long for controller 'pid_torque' on finger 'index'"
+        "smarthand: error: --dt: the RK4 step 0.01 s is too long for controller 'pid_torque' on finger 'index'"
     )
     assert not (tmp_path / "out").exists()
 
