@@ -148,7 +148,8 @@ def bench_single(quick: bool) -> list[Row]:
             goal = target if dt == dt_ok else 10e-3
             rows.append(
                 Row(
-                    f"single run end to end, fresh scenario, {finger}, LQR, 20 s, RK4 {dt * 1e3:g} ms",
+                    f"single run end to end, fresh scenario (compiled code cached), {finger}, LQR, 20 s, "
+                    f"RK4 {dt * 1e3:g} ms",
                     t * 1e3,
                     "ms",
                     f"<= {goal * 1e3:g} ms; >= 100x the user's SciPy",
@@ -246,7 +247,7 @@ def bench_batch(quick: bool) -> list[Row]:
             "runs/s",
             ">= 1000 runs/s on 2 cores",
             met=rate >= 1000,
-            baseline_name="one simulate_compiled at a time, 1 ms",
+            baseline_name="one simulate_compiled at a time, 1 ms, reference reused",
             baseline=base,
             higher_is_better=True,
             note=f"PID at {steps['pid'][0] * 1e3:g} ms ({steps['pid'][1]:.1e} rad), LQR at "
@@ -292,7 +293,8 @@ def bench_sweep(quick: bool) -> list[Row]:
     print(f"  sweep over 100 trajectories x 2 fingers (LQR): {t:.2f} s; one run at a time: {t_serial:.2f} s")
     return [
         Row(
-            "sweep over 100 distinct trajectories (0.4-20 s), both fingers, LQR, references and Riccati included",
+            "sweep over 100 distinct trajectories (0.4-20 s), both fingers, LQR, references and Riccati included "
+            "(compiled code cached)",
             t,
             "s",
             "<= 2 s",

@@ -7,11 +7,11 @@ corrupted field by field, each refused with a one-line message naming the file.
 from __future__ import annotations
 
 import io
-import json
 
 import numpy as np
 import pytest
 
+from archives import metadata_with, rewrite
 from smarthand import SmarthandError
 from smarthand.learning import FORMAT_VERSION, ANFISRegressor
 from smarthand.learning.anfis_format import REGRESSOR_FORMAT, read_archive, write_archive
@@ -31,30 +31,6 @@ def test_save_load_round_trips_bit_for_bit(fitted, tmp_path):
     model.save(buffer)
     buffer.seek(0)
     np.testing.assert_array_equal(ANFISRegressor.load(buffer).predict(X), model.predict(X))
-
-
-def _rewrite(src, dst, **changes):
-    """Copy the archive `src` to `dst`, replacing fields (None drops one)."""
-    with np.load(src) as data:
-        fields = {k: data[k] for k in data.files}
-    for k, v in changes.items():
-        if v is None:
-            fields.pop(k)
-        else:
-            fields[k] = v
-    with open(dst, "wb") as fh:
-        np.savez(fh, **fields)
-
-
-def _metadata(src, **changes):
-    with np.load(src) as data:
-        meta = json.loads(str(data["metadata"]))
-    for k, v in changes.items():
-        if v is None:
-            meta.pop(k)
-        else:
-            meta[k] = v
-    return np.array(json.dumps(meta))
 
 
 @pytest.fixture
@@ -79,27 +55,34 @@ def test_bad_files_raise_a_clear_error(saved, tmp_path):
     case(r"is not a readable smarthand-anfis file \(BadZipFile", lambda: bad.write_bytes(data[: len(data) // 2]))
     case(r"is not a readable smarthand-anfis file", lambda: bad.write_bytes(b"this is not an archive"))
     case(r"not an \.npz archive", lambda: np.save(open(bad, "wb"), np.zeros(3)))
-    case(r"is not a readable .*allow_pickle", lambda: _rewrite(saved, bad, coef=np.array([{"a": 1}], dtype=object)))
-    case(r"lacks the 'format', 'version' or 'metadata' field", lambda: _rewrite(saved, bad, version=None))
-    case(r"holds format 'other', expected 'smarthand-anfis'", lambda: _rewrite(saved, bad, format=np.array("other")))
-    case(r"format version 2; this smarthand reads version 1", lambda: _rewrite(saved, bad, version=np.array(2)))
-    case(r"is corrupt: unreadable version or metadata", lambda: _rewrite(saved, bad, metadata=np.array("{oops")))
-    case(r"is corrupt: its metadata is not a JSON object", lambda: _rewrite(saved, bad, metadata=np.array("[1]")))
+    case(
+        r"is not a readable .*allow_pickle",
+        lambda: rewrite(saved, bad, coef=np.array([{"a": 1}], dtype=object)),
+    )
+    case(r"lacks the 'format', 'version' or 'metadata' field", lambda: rewrite(saved, bad, version=None))
+    case(
+        r"holds format 'other', expected 'smarthand-anfis'",
+        lambda: rewrite(saved, bad, format=np.array("other")),
+    )
+    case(r"format version 2; this smarthand reads version 1", lambda: rewrite(saved, bad, version=np.array(2)))
+    case(r"is corrupt: unreadable version or metadata", lambda: rewrite(saved, bad, metadata=np.array("{oops")))
+    case(r"is corrupt: its metadata is not a JSON object", lambda: rewrite(saved, bad, metadata=np.array("[1]")))
     case(
         r"is corrupt: missing or invalid entry 'params'",
-        lambda: _rewrite(saved, bad, metadata=_metadata(saved, params=None)),
+        lambda: rewrite(saved, bad, metadata=metadata_with(saved, params=None)),
     )
-    case(r"is corrupt: missing or invalid entry 'coef'", lambda: _rewrite(saved, bad, coef=None))
+    case(r"is corrupt: missing or invalid entry 'coef'", lambda: rewrite(saved, bad, coef=None))
     case(
         r"is corrupt: invalid membership description mf='tri'",
-        lambda: _rewrite(saved, bad, metadata=_metadata(saved, mf="tri")),
+        lambda: rewrite(saved, bad, metadata=metadata_with(saved, mf="tri")),
     )
     case(
-        r"is corrupt: `coef` has shape \(5, 3\), expected \(6, 3\)", lambda: _rewrite(saved, bad, coef=np.zeros((5, 3)))
+        r"is corrupt: `coef` has shape \(5, 3\), expected \(6, 3\)",
+        lambda: rewrite(saved, bad, coef=np.zeros((5, 3))),
     )
     case(
         r"is corrupt: best epoch 9 outside 0\.\.4",
-        lambda: _rewrite(saved, bad, metadata=_metadata(saved, best_epoch=9)),
+        lambda: rewrite(saved, bad, metadata=metadata_with(saved, best_epoch=9)),
     )
     assert len(cases) == 14
     with pytest.raises(SmarthandError, match=r"`path` '.*missing\.npz' is not a file"):

@@ -8,11 +8,11 @@ and the finger a saved solver was trained for.
 from __future__ import annotations
 
 import dataclasses
-import json
 
 import numpy as np
 import pytest
 
+from archives import metadata_with, rewrite
 from smarthand import Finger, SmarthandError, paper_index, paper_thumb
 from smarthand.kinematics.forward import forward_kinematics
 from smarthand.kinematics.ik import inverse_kinematics, make_ik_solver
@@ -33,30 +33,6 @@ def _held_out(finger, n=2000, seed=12345):
     box = finger.independent_limits
     theta = np.random.default_rng(seed).uniform(box[:, 0], box[:, 1], size=(n, finger.n_independent))
     return forward_kinematics(finger, theta @ finger.coupling_matrix.T)
-
-
-def _rewrite(src, dst, **changes):
-    """Copy the archive `src` to `dst`, replacing fields (None drops one)."""
-    with np.load(src) as data:
-        fields = {k: data[k] for k in data.files}
-    for k, v in changes.items():
-        if v is None:
-            fields.pop(k)
-        else:
-            fields[k] = v
-    with open(dst, "wb") as fh:
-        np.savez(fh, **fields)
-
-
-def _metadata(src, **changes):
-    with np.load(src) as data:
-        meta = json.loads(str(data["metadata"]))
-    for k, v in changes.items():
-        if v is None:
-            meta.pop(k)
-        else:
-            meta[k] = v
-    return np.array(json.dumps(meta))
 
 
 # --- inverse kinematics ----------------------------------------------------------------------------
@@ -147,16 +123,16 @@ def test_ik_save_load_round_trips_and_checks_the_finger(tmp_path):
     with pytest.raises(SmarthandError, match=r"holds format 'smarthand-anfis-ik', expected 'smarthand-anfis'"):
         ANFISRegressor.load(path)
     bad = tmp_path / "bad.npz"
-    _rewrite(path, bad, metadata=_metadata(path, inputs="spherical"))
+    rewrite(path, bad, metadata=metadata_with(path, inputs="spherical"))
     with pytest.raises(SmarthandError, match=r"is corrupt: unknown input transform 'spherical'"):
         ANFISIK.load(bad)
-    _rewrite(path, bad, metadata=_metadata(path, phi0=0.5))
+    rewrite(path, bad, metadata=metadata_with(path, phi0=0.5))
     with pytest.raises(SmarthandError, match=r"is corrupt: reference angle 0.5 differs from the finger's"):
         ANFISIK.load(bad)
-    _rewrite(path, bad, metadata=_metadata(path, finger=None))
+    rewrite(path, bad, metadata=metadata_with(path, finger=None))
     with pytest.raises(SmarthandError, match=r"is corrupt: missing or invalid entry 'finger'"):
         ANFISIK.load(bad)
-    _rewrite(path, bad, **{"model1.coef": None})
+    rewrite(path, bad, **{"model1.coef": None})
     with pytest.raises(SmarthandError, match=r"is corrupt: missing or invalid entry 'model1.coef'"):
         ANFISIK.load(bad)
     with pytest.raises(SmarthandError, match=r"holds format 'smarthand-anfis', expected 'smarthand-anfis-ik'"):
