@@ -44,9 +44,12 @@ from smarthand.dynamics.numeric import mass_matrix_and_bias  # noqa: E402
 from smarthand.models import default_scenario  # noqa: E402
 from smarthand.simulation import preparation, scenario_reference, simulate_scenario  # noqa: E402
 from smarthand.simulation.compiled import BatchRun, prepare_run, simulate_batch, simulate_compiled  # noqa: E402
+from smarthand.simulation.grid import step_grid  # noqa: E402
+from smarthand.simulation.preparation import transient_rate  # noqa: E402
 
 TOLERANCE = 1e-6  # rad: the accuracy asked for
 STEPS = (1e-2, 5e-3, 2.5e-3, 2e-3, 1e-3)  # candidate RK4 steps, largest first (each divides the 10 ms output)
+GRADED_STARTS = (1e-2, 2e-3, 1e-3, 5e-4, 2.5e-4)  # candidate first steps of a grid graded up to 10 ms
 
 
 def _fresh() -> None:
@@ -71,7 +74,7 @@ def _tight(scenario, finger, controller, plant=None):
     return run.q
 
 
-def user_scipy_baseline(scenario, finger_name):
+def user_scipy_baseline(scenario, finger_name, rtol=1e-8, atol=1e-10):
     """What a user writes: the DRE by solve_ivp backwards, then the closed loop by solve_ivp RK45, NumPy rhs."""
     setup = scenario.fingers[finger_name]
     finger, g = setup.finger, scenario.gravity
@@ -85,7 +88,7 @@ def user_scipy_baseline(scenario, finger_name):
         P = p.reshape(2 * n, 2 * n)
         return (-(P @ A) - A.T @ P - w.Q + P @ S @ P).ravel()
 
-    ric = solve_ivp(dre, (scenario.tf, scenario.t0), np.asarray(w.F).ravel(), rtol=1e-8, atol=1e-10, dense_output=True)
+    ric = solve_ivp(dre, (scenario.tf, scenario.t0), np.asarray(w.F).ravel(), rtol=rtol, atol=atol, dense_output=True)
     reference = scenario_reference(scenario, finger_name)
     t_out = np.linspace(scenario.t0, scenario.tf, int(round((scenario.tf - scenario.t0) / scenario.dt_out)) + 1)
 
@@ -99,7 +102,7 @@ def user_scipy_baseline(scenario, finger_name):
         return np.concatenate([dq, np.linalg.solve(M, tau - N)])
 
     y0 = np.concatenate([setup.initial_q, setup.initial_dq])
-    sol = solve_ivp(rhs, (scenario.t0, scenario.tf), y0, method="RK45", rtol=1e-8, atol=1e-10, t_eval=t_out)
+    sol = solve_ivp(rhs, (scenario.t0, scenario.tf), y0, method="RK45", rtol=rtol, atol=atol, t_eval=t_out)
     return sol.y[:n].T
 
 
@@ -210,48 +213,76 @@ def bench_batch(quick: bool) -> list[Row]:
         c: [r for f in ("thumb", "index") for r in perturbed_runs(sc, f, c, count=count // 4, rel_std=0.1, rng=7)]
         for c in ("pid", "lqr")
     }
-    steps = {}
-    for c, rs in runs.items():  # the largest step within the tolerance on a sample of the perturbed runs
+    grids = {}  # per controller: the cheapest grid within the tolerance on a sample, and the uniform one
+
+    def rate_of(run):
+        return transient_rate(run.scenario, run.finger, run.controller)
+
+    for c, rs in runs.items():
         sample = rs[:: max(1, len(rs) // 4)][:4]
         tights = [_tight(sc, r.finger, c, plant=_plant(sc, r)) for r in sample]
-        for dt in STEPS:
-            res = simulate_batch(sample, dt=dt, keep_trajectories=True)
-            err = max(float(np.max(np.abs(tr.q - q))) for tr, q in zip(res.trajectories, tights))
-            if err <= TOLERANCE:
-                steps[c] = (dt, err)
-                break
+
+        def worst(sample=sample, tights=tights, **grid):
+            res = simulate_batch(sample, keep_trajectories=True, **grid)
+            return max(float(np.max(np.abs(tr.q - q))) for tr, q in zip(res.trajectories, tights))
+
+        uniform_errors = {dt: worst(dt=dt) for dt in STEPS}
+        graded_errors = {h0: worst(dt=STEPS[0], dt_initial=h0) for h0 in GRADED_STARTS}
+        print(f"  {c.upper()}, worst error on {len(sample)} Monte Carlo plants against DOP853 (steps over 20 s):")
+        for h0, e in graded_errors.items():
+            n = step_grid(sc.t0, sc.tf, dt=STEPS[0], dt_out=sc.dt_out, dt_initial=h0, rate=rate_of(sample[0])).n_steps
+            print(f"    dt 10 ms, dt_initial {h0 * 1e3:g} ms: {e:.1e} rad ({n} steps)")
+        for dt, e in uniform_errors.items():
+            print(f"    uniform {dt * 1e3:g} ms: {e:.1e} rad ({round((sc.tf - sc.t0) / dt)} steps)")
+        uniform = next((dt, e) for dt, e in uniform_errors.items() if e <= TOLERANCE)
+        graded = next((h0, e) for h0, e in graded_errors.items() if e <= TOLERANCE)
+        grids[c] = {
+            "uniform": ({"dt": uniform[0]}, uniform[1]),
+            "graded": ({"dt": STEPS[0], "dt_initial": graded[0]}, graded[1]),
+        }
     everything = runs["pid"] + runs["lqr"]
-    for c, rs in runs.items():
-        simulate_batch(rs[:4], dt=steps[c][0])
+    rates = {}
+    for kind in ("graded", "uniform"):
+        for c, rs in runs.items():
+            simulate_batch(rs[:4], **grids[c][kind][0])
 
-    def batch():
-        return sum(len(simulate_batch(rs, dt=steps[c][0])) for c, rs in runs.items())
+        def batch(kind=kind):
+            return sum(len(simulate_batch(rs, **grids[c][kind][0])) for c, rs in runs.items())
 
-    t, _ = median_time(batch, repeats=3 if quick else 5, warmup=1)
-    rate = len(everything) / t
+        t, _ = median_time(batch, repeats=3 if quick else 5, warmup=1)
+        rates[kind] = len(everything) / t
     few = everything[:: max(1, len(everything) // 40)]
     t_one, _ = median_time(
         lambda: [simulate_compiled(r.scenario, r.finger, r.controller, plant=r.plant) for r in few], repeats=1
     )
     base = len(few) / t_one
+
+    def describe(kind):
+        return "; ".join(
+            f"{c.upper()} {', '.join(f'{k} {v * 1e3:g} ms' for k, v in grids[c][kind][0].items())} "
+            f"({grids[c][kind][1]:.1e} rad)"
+            for c in runs
+        )
+
     print(
-        f"  batch: {rate:.0f} runs/s (PID at {steps['pid'][0] * 1e3:g} ms, error {steps['pid'][1]:.1e} rad; "
-        f"LQR at {steps['lqr'][0] * 1e3:g} ms, {steps['lqr'][1]:.1e} rad); one simulate_compiled at a time "
-        f"(1 ms): {base:.0f} runs/s",
+        f"  batch: graded grid {rates['graded']:.0f} runs/s ({describe('graded')}); uniform grid "
+        f"{rates['uniform']:.0f} runs/s ({describe('uniform')}); one simulate_compiled at a time (1 ms): "
+        f"{base:.0f} runs/s",
         flush=True,
     )
     return [
         Row(
             f"batch, {len(everything)} Monte Carlo runs (thumb + index, PID + LQR, +-10 % m, I), each within 1e-6 rad",
-            rate,
+            rates["graded"],
             "runs/s",
             ">= 1000 runs/s on 2 cores",
-            met=rate >= 1000,
+            met=rates["graded"] >= 1000,
             baseline_name="one simulate_compiled at a time, 1 ms, reference reused",
             baseline=base,
             higher_is_better=True,
-            note=f"PID at {steps['pid'][0] * 1e3:g} ms ({steps['pid'][1]:.1e} rad), LQR at "
-            f"{steps['lqr'][0] * 1e3:g} ms ({steps['lqr'][1]:.1e} rad), errors measured on a sample against DOP853",
+            note=f"steps graded over the initial transient: {describe('graded')}; uniform steps within the same "
+            f"tolerance ({describe('uniform')}): {rates['uniform']:.0f} runs/s; errors measured on a sample "
+            "against DOP853",
         )
     ]
 

@@ -1,7 +1,5 @@
 """``python -m smarthand`` runs the command-line interface."""
 
-import sys
+from smarthand.cli.main import program
 
-from smarthand.cli.main import main
-
-sys.exit(main())
+program()

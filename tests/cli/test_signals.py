@@ -78,6 +78,57 @@ def test_a_signal_during_the_renames_is_delivered_after_them(name):
     assert done == ["renamed"] and exc.value.signum == sig
 
 
+class _SignalledWhileFinalized:
+    """Sends a signal from its finalizer: the handler's `Interrupted` is raised inside ``__del__``."""
+
+    def __init__(self, sig: int) -> None:
+        self.sig = sig
+
+    def __del__(self) -> None:
+        os.kill(os.getpid(), self.sig)
+        time.sleep(0.05)  # the handler runs here, inside the finalizer
+
+
+@pytest.mark.parametrize("name", ["SIGINT", *SIGNALS])
+def test_an_interruption_lost_in_a_finalizer_is_raised_again_silently(name, capsys):
+    # Python swallows an exception raised in __del__ ("Exception ignored in ..."): seen under load as a
+    # reproduce that went on to completion after Ctrl-C, with a traceback on stderr
+    sig = getattr(signal, name)
+    went_on = []
+    with pytest.raises(Interrupted) as exc:
+        with handled_signals():
+            obj = _SignalledWhileFinalized(sig)
+            del obj
+            went_on.append("the command went on")
+    assert went_on == ["the command went on"] and exc.value.signum == sig
+    assert capsys.readouterr().err == ""  # no "Exception ignored" report
+
+
+def test_an_interruption_lost_in_a_finalizer_stops_the_commit():
+    committed = []
+    with pytest.raises(Interrupted):
+        with handled_signals():
+            obj = _SignalledWhileFinalized(signal.SIGINT)
+            del obj
+            with uninterrupted():
+                committed.append("renamed")
+    assert committed == []
+
+
+def test_an_exception_a_signal_turned_into_another_is_that_signal():
+    # raised inside an extension module's initialisation, the interruption comes out as an ImportError
+    with pytest.raises(Interrupted) as exc:
+        with handled_signals():
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(1)
+            except KeyboardInterrupt:
+                raise ImportError("initialization failed") from None
+    assert exc.value.signum == signal.SIGTERM
+    with pytest.raises(ImportError), handled_signals():  # without a signal, an error stays itself
+        raise ImportError("initialization failed")
+
+
 def test_the_line_and_the_exit_code_of_each_signal():
     assert interruption(KeyboardInterrupt()) == ("smarthand: interrupted; no partial output was kept", 130)
     assert interruption(Interrupted(signal.SIGINT))[1] == 130

@@ -73,3 +73,23 @@ def test_simulate_prints_the_lqr_warnings_reproduce_prints(tmp_path, capsys, con
     if controller == "lqr":  # the very lines of reproduce's study (one function computes them)
         study = run_study(load_scenario(cfg), controllers=["lqr"], fingers=["index"], hybrid=False)
         assert record == study.warnings
+
+
+def test_simulate_on_a_warm_cache_loads_neither_sympy_nor_scipy_integrate(tmp_path):
+    # Issue 12: what a compiled run does not need is not imported (SymPy, SciPy's integrate and optimize
+    # cost about a second of the command's wall time). The first call warms the cache of compiled code.
+    import subprocess
+    import sys
+
+    assert main(["simulate", "--finger", "index", "--controller", "lqr", "--out", str(tmp_path / "a.csv")]) == 0
+    probe = (
+        "import sys; from smarthand.cli.main import main; "
+        f"code = main(['simulate', '--finger', 'index', '--controller', 'lqr', '--out', {str(tmp_path / 'b.csv')!r}]); "
+        "heavy = ('sympy', 'scipy.integrate', 'scipy.optimize', 'scipy.special'); "
+        "print(sorted(m for m in heavy if m in sys.modules)); "
+        "sys.exit(code)"
+    )
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip().splitlines()[-1] == "[]"
+    assert (tmp_path / "b.csv").read_text() == (tmp_path / "a.csv").read_text()

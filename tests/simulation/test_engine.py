@@ -233,3 +233,66 @@ def test_input_errors_name_the_argument(short_paper):
         simulate_batch(["thumb"])
     with pytest.raises(SmarthandError, match="`workers` must be an integer in"):
         simulate_batch([BatchRun(short_paper, "thumb", "pid")], workers=0)
+
+
+def _tight_plant_run(scenario, finger_name, controller, plant):
+    """The oracle: SciPy's DOP853 at rtol 1e-12, atol 1e-14 on the same plant and controller."""
+    from dataclasses import replace
+
+    tight = replace(scenario, rtol=1e-12, atol=1e-14)
+    setup = tight.fingers[finger_name]
+    return simulate(
+        plant, make_controller(controller, tight, finger_name), scenario_reference(tight, finger_name),
+        t0=tight.t0, tf=tight.tf, q0=setup.initial_q, dq0=setup.initial_dq, g=tight.gravity,
+        dt_out=tight.dt_out, rtol=1e-12, atol=1e-14,
+    ).q  # fmt: skip
+
+
+def _finger_of(scenario, finger_name, p):
+    nominal = scenario.fingers[finger_name].finger
+    n = nominal.n_joints
+    return Finger(
+        name=nominal.name, lengths=tuple(p[:n]), masses=tuple(p[n : 2 * n]), inertias=tuple(p[2 * n : 3 * n]),
+        com=tuple(p[3 * n : 4 * n]), joint_limits=nominal.joint_limits, coupling=nominal.coupling,
+    )  # fmt: skip
+
+
+@pytest.mark.parametrize("finger", FINGERS)
+def test_a_graded_grid_buys_the_accuracy_of_its_first_step(short_paper, finger):
+    # A +-10 % plant under the PID (fastest pole -99 1/s): the RK4 error is made in the initial transient. With
+    # 10 ms steps after a graded start from 1 ms the run is within 1e-6 rad of DOP853; uniform 10 ms is not.
+    run = perturbed_runs(short_paper, finger, "pid", count=1, rel_std=0.1, rng=7)[0]
+    tight = _tight_plant_run(short_paper, finger, "pid", _finger_of(short_paper, finger, run.plant))
+    graded = simulate_compiled(short_paper, finger, "pid", dt=0.01, dt_initial=1e-3, plant=run.plant)
+    uniform = simulate_compiled(short_paper, finger, "pid", dt=0.01, plant=run.plant)
+    assert np.max(np.abs(graded.q - tight)) <= 1e-6
+    assert np.max(np.abs(uniform.q - tight)) > 1e-5
+    # 445 steps over these 4 s: the 400 of uniform 10 ms and ~45 in the first 0.15 s (uniform 1 ms: 4000)
+    assert graded.info["steps"] < 1.15 * uniform.info["steps"]
+    batch = simulate_batch([run], dt=0.01, dt_initial=1e-3, keep_trajectories=True)
+    np.testing.assert_array_equal(batch.trajectories[0].q, graded.q)  # the batch uses the same grid
+
+
+def test_graded_grid_is_refused_with_a_control_rate(short_paper):
+    from dataclasses import replace
+
+    from smarthand.models.conditions import Conditions, Sampling
+
+    sampled = replace(short_paper, conditions=Conditions(control=Sampling(rate=1000.0)))
+    with pytest.raises(SmarthandError, match=r"`dt_initial` grades"):
+        simulate_compiled(sampled, "thumb", "pid", dt_initial=1e-4)
+    with pytest.raises(SmarthandError, match=r"`dt_initial` grades"):
+        simulate_batch([BatchRun(sampled, "thumb", "pid")], dt_initial=1e-4)
+
+
+@pytest.mark.parametrize("controller", ["pid", "lqr"])
+def test_exact_linearization_shortcut_equals_integrating_the_plant(short_paper, refs, controller):
+    # With the plant equal to the model the ideal kernel integrates ddq = ddq_d - u and evaluates M, N once
+    # per step; a plant one ulp away takes the full route (M, N of both and the LDL solve at every stage).
+    p = dynamics_parameters(short_paper.fingers["index"].finger, g=short_paper.gravity)
+    nudged = p.copy()
+    nudged[3] = np.nextafter(p[3], np.inf)  # m_1, one ulp heavier
+    fast = simulate_compiled(short_paper, "index", controller, reference=refs["index"])
+    full = simulate_compiled(short_paper, "index", controller, reference=refs["index"], plant=nudged)
+    np.testing.assert_allclose(fast.q, full.q, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(fast.tau, full.tau, rtol=1e-10, atol=1e-12)

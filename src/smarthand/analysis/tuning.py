@@ -25,7 +25,6 @@ from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import numpy as np
-from scipy.optimize import differential_evolution
 
 from smarthand._validation import SmarthandError
 from smarthand.models.scenario import PIDGains, Scenario
@@ -164,6 +163,8 @@ def _tune(scenario: Scenario, finger_name: str, dt: float) -> PIDTuningResult:
         batch = simulate_batch(runs, dt=dt)
         J = integral_squared_error(batch.metric("rms_error_rad"), span)
         return np.where(batch.success, J, DIVERGED_COST)
+
+    from scipy.optimize import differential_evolution  # here: 0.2 s to import
 
     res = differential_evolution(
         cost,

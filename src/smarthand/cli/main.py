@@ -10,6 +10,7 @@ from __future__ import annotations
 # Only light imports here: the console script imports this module before `main` can catch a Ctrl-C, so the
 # library (NumPy, Numba, ~0.8 s) is imported inside the functions, under `main`'s signal handling.
 import argparse
+import os
 import sys
 
 import smarthand
@@ -230,6 +231,21 @@ def main(argv: list[str] | None = None) -> int:
         line, code = interruption(exc)
         print(line, file=sys.stderr)
         return code
+
+
+def program() -> None:
+    """The ``smarthand`` program (console script, ``python -m smarthand``): `main`, then exit with its code.
+
+    After a command ended by a signal, whose cleanup has run, the process leaves with ``os._exit`` once its
+    output is flushed: finalizing an interpreter interrupted inside Numba's compiler or an import can abort
+    (a "Fatal Python error" and SIGABRT seen under load), and a late signal would raise again while it exits.
+    """
+    code = main()
+    if code >= 128:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(code)
+    sys.exit(code)
 
 
 def _check_out(args: argparse.Namespace) -> None:

@@ -6,6 +6,12 @@ outputs removed by `smarthand.cli.atomic`) runs for the other two as well; `inte
 and the exit code (128 + the signal's number: 130, 143, 129). `uninterrupted` holds the three over a few
 renames, so that outputs appear all together or not at all.
 
+An exception raised by a signal handler is lost when the signal lands inside a finalizer (a ``__del__``, a
+weakref callback): Python reports it as "Exception ignored in ..." and goes on; inside an extension module's
+initialisation it becomes an ImportError. So the handler also records the signal; within `handled_signals`
+such a lost `Interrupted` is not printed, and it is raised again before any output is committed
+(`uninterrupted`), in place of any other exception, and when the command would otherwise return.
+
 Only the standard library: the console script imports this before anything heavy, so that a signal during
 the imports of NumPy and Numba is handled like any other.
 """
@@ -14,10 +20,11 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 from collections.abc import Iterator
 
-__all__ = ["HANDLED_SIGNALS", "Interrupted", "handled_signals", "interruption", "uninterrupted"]
+__all__ = ["HANDLED_SIGNALS", "Interrupted", "handled_signals", "interruption", "raise_pending", "uninterrupted"]
 
 #: The signals that end a command cleanly (SIGHUP where the platform has it).
 HANDLED_SIGNALS: tuple[int, ...] = tuple(
@@ -41,8 +48,33 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
+#: Signals received under `handled_signals` whose `Interrupted` has not reached it yet.
+_pending: list[int] = []
+#: Those whose `Interrupted` a finalizer swallowed, not raised again yet.
+_lost: list[int] = []
+
+
 def _raise(signum: int, frame: object) -> None:
+    _pending.append(signum)
     raise Interrupted(signum)
+
+
+def _quiet_lost_interruptions(previous):
+    def hook(unraisable) -> None:
+        if isinstance(unraisable.exc_value, Interrupted):
+            _lost.append(unraisable.exc_value.signum)  # raised again by `raise_pending`, not printed
+        else:
+            previous(unraisable)
+
+    return hook
+
+
+def raise_pending() -> None:
+    """Raise `Interrupted` again for a signal whose exception a finalizer swallowed; nothing if there is none."""
+    if _lost:
+        signum = _lost[0]
+        _lost.clear()  # in flight again: the cleanup it causes must not raise it once more
+        raise Interrupted(signum)
 
 
 def _on_main_thread() -> bool:
@@ -61,14 +93,32 @@ def handled_signals() -> Iterator[None]:
         yield
         return
     previous: dict[int, object] = {}
+    hook = sys.unraisablehook
+    _pending.clear()
+    _lost.clear()
     try:
+        sys.unraisablehook = _quiet_lost_interruptions(hook)
         for sig in HANDLED_SIGNALS:
             if signal.getsignal(sig) is not signal.SIG_IGN:
                 previous[sig] = signal.signal(sig, _raise)
-        yield
+        try:
+            yield
+        except KeyboardInterrupt:
+            raise  # it arrived
+        except BaseException:
+            # raised inside an extension module's initialisation, `Interrupted` comes out as an ImportError
+            # ("initialization failed"), and so on: whatever a signal caused is that signal
+            if _pending:
+                raise Interrupted(_pending[0]) from None
+            raise
+        if _pending:  # swallowed on the way (in a finalizer, or by code that caught it) yet never raised here
+            raise Interrupted(_pending[0])
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+        sys.unraisablehook = hook
+        _pending.clear()
+        _lost.clear()
 
 
 def interruption(exc: KeyboardInterrupt) -> tuple[str, int]:
@@ -102,6 +152,7 @@ def uninterrupted() -> Iterator[None]:
     if not _on_main_thread():
         yield
         return
+    raise_pending()  # a signal lost in a finalizer before the commit: commit nothing
     held: list[int] = []
     previous: dict[int, object] = {}
     try:

@@ -18,8 +18,6 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.linalg import expm
-from scipy.optimize import minimize_scalar
 
 __all__ = ["pid_error_matrix", "pid_error_response", "pid_overshoot_pct", "pid_poles"]
 
@@ -92,6 +90,8 @@ def pid_error_response(
     t = np.asarray(t, dtype=float)
     e0 = np.atleast_1d(np.asarray(e0, dtype=float))
     de0 = np.atleast_1d(np.asarray(de0, dtype=float))
+    from scipy.linalg import expm  # SciPy's submodules load on use: a compiled run never pays for them
+
     A = pid_error_matrix(kp, ki, kd)
     x0 = np.stack([np.zeros_like(e0), e0, de0])  # (3, n)
     Phi = expm(A * (t.ravel() - t.flat[0])[:, None, None]) if t.size else np.zeros((0, 3, 3))
@@ -121,6 +121,9 @@ def pid_overshoot_pct(kp: float, ki: float, kd: float, *, horizon: float = 60.0)
     overshoot : float
         [%]; 0 if the error stays non-negative on the scanned grid.
     """
+    from scipy.linalg import expm
+    from scipy.optimize import minimize_scalar
+
     A = pid_error_matrix(kp, ki, kd)
     x0 = np.array([0.0, 1.0, 0.0])
 

@@ -12,7 +12,6 @@ from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.linalg import solve_continuous_are
 
 from smarthand._validation import SmarthandError
 from smarthand.control.linearization import error_dynamics
@@ -88,6 +87,8 @@ def lqr_infinite_gain(scenario: Scenario, finger_name: str) -> NDArray[np.float6
     """
     finger = scenario.fingers[finger_name].finger
     w = scenario.lqr[finger_name]
+    from scipy.linalg import solve_continuous_are  # loaded on use
+
     A, B = error_dynamics(finger.n_joints)
     try:
         P = solve_continuous_are(A, B, w.Q, w.R)

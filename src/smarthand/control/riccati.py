@@ -9,12 +9,15 @@ integrated backwards from :math:`t_f` to :math:`t_0`; the gain is
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.integrate import OdeSolution, solve_ivp
 
 from smarthand._validation import SmarthandError, as_array, check_square_symmetric
+
+if TYPE_CHECKING:
+    from scipy.integrate import OdeSolution
 
 __all__ = ["RiccatiSolution", "check_riccati_problem", "definiteness", "solve_differential_riccati"]
 
@@ -224,6 +227,8 @@ def solve_differential_riccati(
         P = y.reshape(s, s)
         PA = P @ A
         return (-(PA + PA.T) - Q + P @ S @ P).ravel()
+
+    from scipy.integrate import solve_ivp  # here, not at import: the fast solver never loads it (0.5 s)
 
     sol = solve_ivp(rhs, (tf, t0), F.ravel(), method=method, rtol=rtol, atol=atol, dense_output=True)
     P = np.moveaxis(sol.y, -1, 0).reshape(-1, s, s)[::-1]

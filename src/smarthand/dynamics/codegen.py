@@ -28,17 +28,15 @@ a closure, and only a module in the cache directory keeps its machine code there
 
 from __future__ import annotations
 
-import inspect
-import sys
 from collections.abc import Callable
 from dataclasses import dataclass
 from functools import lru_cache
+from importlib import metadata
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import sympy as sp
 from numpy.typing import NDArray
-from sympy.printing.pycode import PythonCodePrinter
 
 from smarthand import _limits
 from smarthand._cache import (
@@ -52,9 +50,13 @@ from smarthand._cache import (
     on_clear,
 )
 from smarthand._validation import SmarthandError
-from smarthand.dynamics import symbolic
-from smarthand.dynamics.symbolic import derive_dynamics
 from smarthand.models.finger import Finger
+
+if TYPE_CHECKING:
+    import sympy as sp
+
+# SymPy (about 0.3 s to import) is imported only where code is generated: a run whose compiled code is cached
+# never loads it.
 
 __all__ = [
     "CODEGEN_VERSION",
@@ -87,6 +89,8 @@ def _numba():
 
 def _expand_angle_sums(expr: sp.Expr, q: tuple, c: tuple, s: tuple) -> sp.Expr:
     """Rewrite cos/sin of sums of joint angles as polynomials in c_k = cos q_k, s_k = sin q_k."""
+    import sympy as sp
+
     trig = {}
     for f in expr.atoms(sp.cos, sp.sin):
         trig[f] = sp.expand_trig(f)
@@ -96,6 +100,9 @@ def _expand_angle_sums(expr: sp.Expr, q: tuple, c: tuple, s: tuple) -> sp.Expr:
 
 def _body(d, models: list[tuple[str, str, str, dict]]) -> list[str]:
     """Statements computing M and N of `d` for each model ``(p, M, N, symbol substitution)``, sharing what they can."""
+    import sympy as sp
+    from sympy.printing.pycode import PythonCodePrinter
+
     n = d.n
     c = sp.symbols(f"c1:{n + 1}", real=True)
     s = sp.symbols(f"s1:{n + 1}", real=True)
@@ -155,6 +162,10 @@ def generate_dynamics_source(n: int) -> str:
     str
         The module text (without the cache header).
     """
+    import sympy as sp
+
+    from smarthand.dynamics.symbolic import derive_dynamics
+
     d = derive_dynamics(n)
     plant = {sym: sp.Symbol(f"{sym.name}_p", **sym.assumptions0) for sym in d.parameters}
     doc = f"q, dq : shape ({n},), rad and rad/s; p : shape ({4 * n + 1},), L_1..L_{n}, m, I, r, g (SI units)."
@@ -205,11 +216,17 @@ def dynamics_parameters(finger: Finger, *, g: float) -> NDArray[np.float64]:
 # --- cache location and keys -------------------------------------------------------
 
 
+def _source_text(name: str) -> str:
+    # as `inspect.getsource(module)` gives it: the file's text with universal newlines
+    return Path(__file__).with_name(name).read_text(encoding="utf-8")
+
+
 @lru_cache(maxsize=1)
 def _code_fingerprints() -> dict[str, str]:
     return {
-        "derivation_sha256": _sha256(inspect.getsource(symbolic)),
-        "codegen_sha256": _sha256(inspect.getsource(sys.modules[__name__])),
+        # the sources' text, read without importing them (the derivation imports SymPy)
+        "derivation_sha256": _sha256(_source_text("symbolic.py")),
+        "codegen_sha256": _sha256(_source_text("codegen.py")),
     }
 
 
@@ -236,7 +253,7 @@ def cache_key_parts(n: int) -> dict[str, object]:
         "n": n,
         "codegen_version": CODEGEN_VERSION,
         **_code_fingerprints(),
-        "sympy": sp.__version__,
+        "sympy": metadata.version("sympy"),
         "numba": _numba().__version__,
     }
 

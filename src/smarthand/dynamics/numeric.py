@@ -12,12 +12,11 @@ from collections.abc import Callable
 from functools import lru_cache
 
 import numpy as np
-import sympy as sp
 from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import as_array
-from smarthand.dynamics.symbolic import derive_dynamics
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import STANDARD_GRAVITY  # gravity used when none is given [m/s^2]
 
 __all__ = [
     "STANDARD_GRAVITY",
@@ -32,12 +31,13 @@ __all__ = [
     "potential_energy",
 ]
 
-#: Gravitational acceleration used when none is given [m/s^2].
-STANDARD_GRAVITY = 9.81
-
 
 @lru_cache(maxsize=8)
 def _compiled(n: int) -> dict[str, Callable]:
+    import sympy as sp  # only here: the compiled route never loads SymPy
+
+    from smarthand.dynamics.symbolic import derive_dynamics
+
     d = derive_dynamics(n)
     args = (*d.q, *d.dq, *d.parameters)
     return {

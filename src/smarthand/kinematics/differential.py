@@ -35,8 +35,14 @@ def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], nam
             f"finger {finger.name!r} has {Jt.shape[-1]} independent coordinates; joint rates from fingertip "
             "rates need exactly 2 (use a coupling)"
         )
-    s = np.linalg.svd(Jt, compute_uv=False)
-    ratio = s[..., -1] / s[..., 0]
+    # 2 x 2 in closed form (a batched SVD and LU cost ~1 us per matrix, this ~10 ns): with
+    # F = |J|_F^2 = s1^2 + s2^2 and det = s1 s2, s1^2 = (F + sqrt(F^2 - 4 det^2)) / 2 and s2 / s1 = |det| / s1^2
+    (a, b), (c, d) = np.moveaxis(Jt, (-2, -1), (0, 1))
+    det = a * d - b * c
+    frob = a * a + b * b + c * c + d * d
+    s1_sq = 0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det * det, 0.0)))
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(s1_sq > 0.0, np.abs(det) / s1_sq, 0.0)
     if np.any(ratio < MIN_CONDITION_RATIO):
         bad = np.unravel_index(np.argmin(ratio), ratio.shape) if ratio.ndim else ()
         raise SingularConfigurationError(
@@ -44,7 +50,8 @@ def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], nam
             f"(singular-value ratio {ratio[bad]:.2e} < {MIN_CONDITION_RATIO:.0e}); "
             "the fingertip velocity does not determine the joint rates there"
         )
-    return np.linalg.solve(Jt, rhs[..., None])[..., 0]
+    r0, r1 = rhs[..., 0], rhs[..., 1]
+    return np.stack([d * r0 - b * r1, a * r1 - c * r0], axis=-1) / det[..., None]  # Cramer's rule
 
 
 def joint_velocities(finger: Finger, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:

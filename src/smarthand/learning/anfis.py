@@ -27,13 +27,12 @@ saved as ``.npz`` archives described in `smarthand.learning.anfis_format`.
 from __future__ import annotations
 
 import contextlib
+import sys
 import warnings
 from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
-import scipy.linalg
-import scipy.sparse
 from numpy.typing import ArrayLike, NDArray
 
 from smarthand import _limits
@@ -103,7 +102,8 @@ def _check_X(X: ArrayLike, name: str = "X") -> NDArray[np.float64]:
     """`X` as a finite float64 array, shape (m, d) with m, d >= 1."""
     if X is None:
         raise SmarthandError(f"`{name}` must be an array of shape (m, d), got None")
-    if scipy.sparse.issparse(X):
+    sparse = sys.modules.get("scipy.sparse")  # a sparse matrix implies it is loaded; never import it for this
+    if sparse is not None and sparse.issparse(X):
         raise SmarthandError(
             f"`{name}` is a sparse {type(X).__name__}: sparse input is not supported, pass a dense array"
         )
@@ -291,6 +291,8 @@ def _single_blas_thread(n_entries: int) -> contextlib.AbstractContextManager:
 
 def _least_squares(A: NDArray[np.float64], y: NDArray[np.float64], n_rules: int) -> NDArray[np.float64]:
     """Minimum-norm least-squares consequents, shape (R, d + 1)."""
+    import scipy.linalg  # loaded on use (0.3 s): simulating never needs it
+
     coef = scipy.linalg.lstsq(A, y, lapack_driver="gelsd", check_finite=False)[0]
     return coef.reshape(n_rules, -1)
 

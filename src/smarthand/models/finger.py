@@ -10,7 +10,7 @@ from numpy.typing import NDArray
 from smarthand import _limits
 from smarthand._validation import SmarthandError
 
-__all__ = ["Finger"]
+__all__ = ["CoupledJoints", "Finger", "checked_coupling", "independent_box"]
 
 
 def _vector(values, name: str, n: int | None = None, *, each: str = "") -> tuple[float, ...]:
@@ -36,8 +36,113 @@ def _check_links(values) -> None:
         )
 
 
+def checked_coupling(coupling, n: int) -> tuple[tuple[float, ...], ...]:
+    r"""The coupling :math:`S` of :math:`q = S\theta` as rows of floats, checked; None: the identity.
+
+    Parameters
+    ----------
+    coupling : array_like, shape (n, k), or None
+    n : int
+        Number of joints.
+
+    Raises
+    ------
+    SmarthandError
+        Unless `coupling` is a finite (n, k) matrix of full column rank with ``1 <= k <= n``.
+    """
+    if coupling is None:
+        S = np.eye(n)
+    else:
+        try:
+            S = np.array(coupling, dtype=float)
+        except (TypeError, ValueError):
+            raise SmarthandError(f"`coupling` must be an (n, k) matrix of numbers, got {coupling!r}") from None
+        if S.ndim != 2 or S.shape[0] != n or not 1 <= S.shape[1] <= n:
+            raise SmarthandError(f"`coupling` must have shape ({n}, k) with 1 <= k <= {n}, got {S.shape}")
+        if not np.all(np.isfinite(S)) or np.linalg.matrix_rank(S) < S.shape[1]:
+            raise SmarthandError("`coupling` must be finite with full column rank")
+    return tuple(tuple(float(v) for v in row) for row in S)
+
+
+def independent_box(S: NDArray[np.float64], limits: NDArray[np.float64]) -> NDArray[np.float64]:
+    r"""Box of the independent coordinates :math:`\theta` of :math:`q = S\theta` implied by joint limits.
+
+    Each joint driven by one independent coordinate alone (one nonzero entry in its row of :math:`S`) bounds
+    that coordinate by its limits divided by the coefficient; a coordinate no such joint bounds is unbounded.
+
+    Parameters
+    ----------
+    S : ndarray, shape (n, k)
+        The coupling.
+    limits : ndarray, shape (n, 2)
+        Lower and upper joint limits [rad].
+
+    Returns
+    -------
+    box : ndarray, shape (k, 2)
+        [rad], ``-inf``/``inf`` where unbounded.
+    """
+    box = np.tile([-np.inf, np.inf], (S.shape[1], 1))
+    for i, row in enumerate(S):
+        nz = np.flatnonzero(row)
+        if len(nz) == 1:
+            j, s = nz[0], row[nz[0]]
+            lo, hi = sorted((limits[i, 0] / s, limits[i, 1] / s))
+            box[j] = (max(box[j, 0], lo), min(box[j, 1], hi))
+    return box
+
+
+class CoupledJoints:
+    """What every chain of coupled, limited joints offers (`Finger`, `smarthand.models.SpatialFinger`).
+
+    A subclass has ``coupling`` (rows of :math:`S`, shape (n, k)) and ``limits_array`` (shape (n, 2) [rad]).
+    """
+
+    coupling: tuple[tuple[float, ...], ...]
+    limits_array: NDArray[np.float64]
+
+    @property
+    def n_independent(self) -> int:
+        """Number of independent coordinates ``k`` of the coupling."""
+        return len(self.coupling[0])
+
+    @property
+    def coupling_matrix(self) -> NDArray[np.float64]:
+        """The coupling :math:`S`, shape (n, k), with :math:`q = S\\theta`."""
+        return np.array(self.coupling)
+
+    @property
+    def independent_limits(self) -> NDArray[np.float64]:
+        r"""Box of the independent coordinates :math:`\theta`, shape (k, 2) [rad].
+
+        For each independent coordinate, the bounds implied by the joint
+        limits of the joints driven by it alone (one nonzero entry per row of
+        :math:`S`, as in every coupling the presets use). Joints outside these
+        bounds are still checked by `within_limits`.
+        """
+        return independent_box(self.coupling_matrix, self.limits_array)
+
+    def within_limits(self, q, *, tol: float = 1e-9) -> NDArray[np.bool_]:
+        """Whether joint angles `q` are inside the limits (± `tol`).
+
+        Parameters
+        ----------
+        q : array_like, shape (..., n)
+            Joint angles [rad].
+        tol : float
+            Slack allowed beyond each limit [rad].
+
+        Returns
+        -------
+        inside : ndarray of bool, shape (...)
+        """
+        q = np.asarray(q, dtype=float)
+        lim = self.limits_array
+        return np.all((q >= lim[:, 0] - tol) & (q <= lim[:, 1] + tol), axis=-1)
+
+
 @dataclass(frozen=True)
-class Finger:
+class Finger(CoupledJoints):
     r"""A planar finger: ``n`` revolute joints about parallel z axes.
 
     ::
@@ -119,18 +224,7 @@ class Finger:
             if not lo < hi:
                 raise SmarthandError(f"`joint_limits[{i}]` must have lower < upper, got ({lo}, {hi}) rad")
         set_(self, "joint_limits", limits)
-        if self.coupling is None:
-            S = np.eye(n)
-        else:
-            try:
-                S = np.array(self.coupling, dtype=float)
-            except (TypeError, ValueError):
-                raise SmarthandError(f"`coupling` must be an (n, k) matrix of numbers, got {self.coupling!r}") from None
-            if S.ndim != 2 or S.shape[0] != n or not 1 <= S.shape[1] <= n:
-                raise SmarthandError(f"`coupling` must have shape ({n}, k) with 1 <= k <= {n}, got {S.shape}")
-            if not np.all(np.isfinite(S)) or np.linalg.matrix_rank(S) < S.shape[1]:
-                raise SmarthandError("`coupling` must be finite with full column rank")
-        set_(self, "coupling", tuple(tuple(float(v) for v in row) for row in S))
+        set_(self, "coupling", checked_coupling(self.coupling, n))
 
     @property
     def n_joints(self) -> int:
@@ -138,59 +232,11 @@ class Finger:
         return len(self.lengths)
 
     @property
-    def n_independent(self) -> int:
-        """Number of independent coordinates ``k`` of the coupling."""
-        return len(self.coupling[0])
-
-    @property
-    def coupling_matrix(self) -> NDArray[np.float64]:
-        """The coupling :math:`S`, shape (n, k), with :math:`q = S\\theta`."""
-        return np.array(self.coupling)
-
-    @property
     def limits_array(self) -> NDArray[np.float64]:
         """Joint limits as an array, shape (n, 2) [rad]."""
         return np.array(self.joint_limits)
 
     @property
-    def independent_limits(self) -> NDArray[np.float64]:
-        r"""Box of the independent coordinates :math:`\theta`, shape (k, 2) [rad].
-
-        For each independent coordinate, the bounds implied by the joint
-        limits of the joints driven by it alone (one nonzero entry per row of
-        :math:`S`, as in every coupling the presets use). Joints outside these
-        bounds are still checked by `within_limits`.
-        """
-        S = self.coupling_matrix
-        lim = self.limits_array
-        box = np.tile([-np.inf, np.inf], (S.shape[1], 1))
-        for i, row in enumerate(S):
-            nz = np.flatnonzero(row)
-            if len(nz) == 1:
-                j, s = nz[0], row[nz[0]]
-                lo, hi = sorted((lim[i, 0] / s, lim[i, 1] / s))
-                box[j] = (max(box[j, 0], lo), min(box[j, 1], hi))
-        return box
-
-    @property
     def reach(self) -> float:
         """Sum of link lengths [m]: no fingertip position is farther from the base."""
         return float(sum(self.lengths))
-
-    def within_limits(self, q, *, tol: float = 1e-9) -> NDArray[np.bool_]:
-        """Whether joint angles `q` are inside the limits (± `tol`).
-
-        Parameters
-        ----------
-        q : array_like, shape (..., n)
-            Joint angles [rad].
-        tol : float
-            Slack allowed beyond each limit [rad].
-
-        Returns
-        -------
-        inside : ndarray of bool, shape (...)
-        """
-        q = np.asarray(q, dtype=float)
-        lim = self.limits_array
-        return np.all((q >= lim[:, 0] - tol) & (q <= lim[:, 1] + tol), axis=-1)

@@ -13,7 +13,6 @@ import math
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import solve_ivp
 
 from smarthand import _limits
 from smarthand._validation import SmarthandError, as_array
@@ -159,6 +158,8 @@ def simulate(
         _check_health(t, q, dq, tau, max_torque)
         ddq = forward_dynamics(finger, q, dq, np.clip(tau, -torque_limit, torque_limit) + dist(t), g=g)
         return np.concatenate([dq, ddq, controller.internal_rate(t, q, dq, ref, z)])
+
+    from scipy.integrate import solve_ivp  # here, not at import: the compiled route never loads it (0.5 s)
 
     t_out = output_times(t0, tf, dt_out)
     y0 = np.concatenate([q0, dq0, np.zeros(nz)])

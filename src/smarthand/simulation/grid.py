@@ -13,7 +13,16 @@ from smarthand._limits import MAX_STEPS  # most RK4 steps of one run (see smarth
 from smarthand._validation import SmarthandError
 from smarthand.models.conditions import Conditions
 
-__all__ = ["MAX_STEPS", "StepGrid", "check_positive", "control_step", "output_times", "step_grid"]
+__all__ = [
+    "MAX_STEPS",
+    "StepGrid",
+    "check_graded",
+    "check_positive",
+    "control_step",
+    "output_times",
+    "run_step_grid",
+    "step_grid",
+]
 
 
 def check_positive(value: float, name: str, unit: str, *, allow_inf: bool = False) -> float:
@@ -69,7 +78,7 @@ class StepGrid:
     stage_times : ndarray, shape (2N + 1,)
         RK4 stage times ``t_0, t_0 + h_0/2, t_1, t_1 + h_1/2, ...`` [s]; ``stage_times[2k] = ts[k]``.
     step : float
-        The step used [s] (of the output intervals of full length).
+        The longest step [s] (that of the output intervals of full length, after any initial transient).
     """
 
     t_out: NDArray[np.float64]
@@ -85,11 +94,21 @@ class StepGrid:
 
 
 @lru_cache(maxsize=32)
-def step_grid(t0: float, tf: float, *, dt: float, dt_out: float) -> StepGrid:
-    """The RK4 step grid from `t0` to `tf` with steps of at most `dt` that land on every output time.
+def step_grid(
+    t0: float, tf: float, *, dt: float, dt_out: float, dt_initial: float | None = None, rate: float = 0.0
+) -> StepGrid:
+    r"""The RK4 step grid from `t0` to `tf` with steps of at most `dt` that land on every output time.
 
     Output times are those of the SciPy route: ``t0 + k dt_out`` and ``tf``.
-    Each output interval of length ``l`` is cut into ``ceil(l / dt)`` equal steps.
+    Each output interval ``[t_j, t_j + l]`` is cut into ``ceil(l / h(t_j))`` equal steps, with
+    :math:`h(t) = dt` — or, with `dt_initial`, a grid graded over the initial transient:
+
+    .. math:: h(t) = \min\left(dt,\; dt_{initial}\, e^{\lambda (t - t_0) / 5}\right),
+
+    where :math:`\lambda` is `rate`, the decay rate of the closed loop's fastest mode. The mode's amplitude
+    falls as :math:`e^{-\lambda t}` while RK4's local error on it grows as :math:`h^5`, so this keeps that
+    error about constant as the step grows: a run whose error is made in its initial transient (the
+    initial error exciting a fast mode) gets the accuracy of `dt_initial` at nearly the cost of `dt`.
 
     Parameters
     ----------
@@ -99,19 +118,35 @@ def step_grid(t0: float, tf: float, *, dt: float, dt_out: float) -> StepGrid:
         Largest step [s].
     dt_out : float
         Output sampling [s].
+    dt_initial : float, optional
+        The step at `t0` [s], ``<= dt``; default `dt` (a uniform grid).
+    rate : float
+        :math:`\lambda` [1/s], >= 0: how fast the step grows from `dt_initial` (0: it stays `dt_initial`).
     """
     dt = check_positive(dt, "dt", "s")
     dt_out = check_positive(dt_out, "dt_out", "s")
+    if dt_initial is not None:
+        dt_initial = check_positive(dt_initial, "dt_initial", "s")
+        if dt_initial > dt:
+            raise SmarthandError(f"`dt_initial` must be at most `dt` = {dt:g} s, got {dt_initial:g}")
+    if isinstance(rate, bool) or not isinstance(rate, (int, float, np.floating)) or not 0 <= rate < math.inf:
+        raise SmarthandError(f"`rate` must be a finite number >= 0 [1/s], got {rate!r}")
     if not (math.isfinite(t0) and math.isfinite(tf) and tf > t0):
         raise SmarthandError(f"`tf` must be finite and greater than `t0` = {t0}, got {tf}")
-    if (tf - t0) / min(dt, dt_out) > MAX_STEPS:
+    smallest = min(dt if dt_initial is None else dt_initial, dt_out)
+    if (tf - t0) / smallest > MAX_STEPS:  # bounds the graded grid too, whose steps are all >= dt_initial
+        name = "`dt`" if dt_initial is None else "`dt_initial`"
         raise SmarthandError(
-            f"`dt` must give at most {MAX_STEPS:.0e} RK4 steps over [t0, tf]: at least "
-            f"{(tf - t0) / MAX_STEPS:.3g} s, got {min(dt, dt_out):g}"
+            f"{name} must give at most {MAX_STEPS:.0e} RK4 steps over [t0, tf]: at least "
+            f"{(tf - t0) / MAX_STEPS:.3g} s, got {smallest:g}"
         )
     t_out = output_times(t0, tf, dt_out)
     lengths = np.diff(t_out)
-    per = np.maximum(1, np.ceil(lengths / dt - 1e-9)).astype(np.int64)
+    h = np.full(len(lengths), dt)
+    if dt_initial is not None:
+        with np.errstate(over="ignore"):
+            h = np.minimum(dt, dt_initial * np.exp(rate * (t_out[:-1] - t0) / 5.0))
+    per = np.maximum(1, np.ceil(lengths / h - 1e-9)).astype(np.int64)
     total = int(per.sum())
     owner = np.repeat(np.arange(len(lengths)), per)
     first = np.concatenate([[0], np.cumsum(per)[:-1]])
@@ -167,3 +202,55 @@ def control_step(dt: float, conditions: Conditions, dt_out: float, zoh: bool) ->
         f"output sampling {dt_out:g} s; choose a rate whose period and dt_out share a divisor, got "
         f"{conditions.control.rate:g} Hz"
     )
+
+
+def run_step_grid(
+    t0: float,
+    tf: float,
+    *,
+    step: float,
+    dt_out: float,
+    conditions: Conditions,
+    dt_initial: float | None = None,
+    rate: float = 0.0,
+) -> StepGrid:
+    """The step grid of a compiled run: uniform, or graded over the initial transient (`step_grid`).
+
+    Parameters
+    ----------
+    t0, tf : float
+        Time span [s].
+    step : float
+        The run's largest step [s] (after `control_step`).
+    dt_out : float
+        Output sampling [s].
+    conditions : Conditions
+        The run's conditions: with a control rate the steps divide its period and cannot be graded.
+    dt_initial : float, optional
+        The step at `t0` [s]; default a uniform grid.
+    rate : float
+        Decay rate of the loop's fastest mode [1/s] (`smarthand.simulation.preparation.transient_rate`).
+
+    Raises
+    ------
+    SmarthandError
+        If `dt_initial` is given with a control rate.
+    """
+    if dt_initial is None:
+        return step_grid(t0, tf, dt=step, dt_out=dt_out)
+    check_graded(conditions)
+    return step_grid(t0, tf, dt=step, dt_out=dt_out, dt_initial=dt_initial, rate=rate)
+
+
+def check_graded(conditions: Conditions) -> None:
+    """Refuse a graded grid (`dt_initial`) for a run with a control rate, whose steps divide its period.
+
+    Parameters
+    ----------
+    conditions : Conditions
+    """
+    if conditions.control.period > 0:
+        raise SmarthandError(
+            "`dt_initial` grades the steps of a continuous-time controller; with conditions.control.rate = "
+            f"{conditions.control.rate:g} Hz the steps divide the control period: leave `dt_initial` out"
+        )

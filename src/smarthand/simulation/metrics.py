@@ -22,7 +22,6 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.integrate import trapezoid
 
 from smarthand._validation import SmarthandError
 
@@ -130,9 +129,9 @@ def tracking_metrics(t: NDArray[np.float64], e: NDArray[np.float64], tau: NDArra
         else:
             out["overshoot_pct"].append(float(100.0 * max(0.0, float(np.max(-sign * ej))) / ref))
             out["settling_time_s"].append(settling_time(t, ej, 0.02 * ref))
-        out["rms_error_rad"].append(float(np.sqrt(trapezoid(ej**2, t) / span)))
-        out["iae_rad_s"].append(float(trapezoid(np.abs(ej), t)))
+        out["rms_error_rad"].append(float(np.sqrt(np.trapezoid(ej**2, t) / span)))
+        out["iae_rad_s"].append(float(np.trapezoid(np.abs(ej), t)))
         out["final_error_rad"].append(float(ej[-1]))
         out["peak_torque_Nm"].append(float(np.max(np.abs(tj))))
-        out["effort_N2m2s"].append(float(trapezoid(tj**2, t)))
+        out["effort_N2m2s"].append(float(np.trapezoid(tj**2, t)))
     return Metrics(**{k: tuple(v) for k, v in out.items()})

@@ -40,6 +40,7 @@ __all__ = [
     "sampling_errors",
     "scenario_ik_solver",
     "scenario_reference",
+    "transient_rate",
     "validated_scenario",
 ]
 
@@ -278,6 +279,32 @@ def _loop(
     ref = reference if reference is not None else scenario_reference(scenario, finger_name)
     q = np.vstack([np.asarray(setup.initial_q, dtype=float), ref(np.linspace(scenario.t0, scenario.tf, 21))[0]])
     return _memo_loop(spec, scenario, finger_name, controller_name, tuple(map(tuple, q.tolist())))
+
+
+def transient_rate(
+    scenario: Scenario, finger_name: str, controller_name: str, reference: JointReference | None = None
+) -> float:
+    """How fast the closed loop's fastest decaying mode decays [1/s]: the largest ``-Re(lambda)``.
+
+    Over the linearized loop's poles (`smarthand.control.stability`) along the motion; 0 if the controller
+    has no linearized loop. The graded step grid (`smarthand.simulation.grid.step_grid`) grows its step
+    at this rate.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    finger_name : str
+    controller_name : str
+    reference : JointReference, optional
+        The run's desired motion; default the scenario's.
+    """
+    loop = _loop(scenario, finger_name, controller_name, reference)
+    if loop is None:
+        return 0.0
+    lam = loop.poles()
+    scale = np.maximum(1.0, np.abs(lam).max(axis=1, keepdims=True))
+    decaying = lam.real[lam.real < -1e-9 * scale]
+    return float(-decaying.min()) if decaying.size else 0.0
 
 
 def _rk4_unstable(loop: LinearizedLoop, step: float) -> float:

@@ -24,6 +24,7 @@ __all__ = [
     "make_ik_solver",
     "make_result",
     "register_ik_method",
+    "target_seed",
 ]
 
 #: A solution counts as reaching its target when the fingertip lands within this distance [m].
@@ -31,6 +32,26 @@ POSITION_TOLERANCE = 1e-9
 #: How far outside a joint limit [rad] an exact method's solution may be put back onto it: at the
 #: straight-finger boundary (a singular configuration) its angles carry ~1e-8 rad of round-off.
 LIMIT_SLACK = 1e-6
+
+
+def target_seed(seed: int, target: NDArray[np.float64]) -> np.random.SeedSequence:
+    """The seed of one target's search: `seed` and the target's float64 bytes, as integers, for entropy.
+
+    Parameters
+    ----------
+    seed : int
+        A non-negative integer drawn once per solve from the user's `rng` (the planar and the spatial GA).
+    target : ndarray, shape (d,)
+        Fingertip position [m].
+
+    Returns
+    -------
+    numpy.random.SeedSequence
+        The same for the same `seed` and target, whatever the rest of the batch.
+    """
+    # + 0.0 turns -0.0 into 0.0: the seed depends on the target's value, not on the sign of a zero
+    words = (np.ascontiguousarray(target, dtype=np.float64) + 0.0).view(np.uint64)
+    return np.random.SeedSequence([int(seed), *(int(w) for w in words)])
 
 
 @dataclass(frozen=True)
@@ -149,8 +170,8 @@ class PathIndependent:
 
         Parameters
         ----------
-        targets : ndarray, shape (m, 2)
-            Fingertip positions along the path [m].
+        targets : ndarray, shape (m, 2) or (m, 3)
+            Fingertip positions along the path [m] (planar, or spatial in the finger's base frame).
         """
         return self.solve(targets)
 

@@ -8,7 +8,7 @@ PyGAD because it is maintained with SciPy (already a dependency), is seeded by
 a `numpy.random.Generator`, evaluates a whole population per call
 (``vectorized=True``), and can finish with a gradient polish (L-BFGS-B within
 the bounds). Each target's search is seeded from the user's seed and the
-target's own coordinates (`_target_seed`), so a target's solution does not
+target's own coordinates (`target_seed`), so a target's solution does not
 depend on the others in the batch, nor on its position there.
 """
 
@@ -16,33 +16,19 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import differential_evolution
 
 from smarthand.kinematics.forward import forward_kinematics
-from smarthand.kinematics.ik.base import POSITION_TOLERANCE, IKResult, PathIndependent, make_result, register_ik_method
+from smarthand.kinematics.ik.base import (
+    POSITION_TOLERANCE,
+    IKResult,
+    PathIndependent,
+    make_result,
+    register_ik_method,
+    target_seed,
+)
 from smarthand.models.finger import Finger
 
 __all__ = ["GeneticIK"]
-
-
-def _target_seed(seed: int, target: NDArray[np.float64]) -> np.random.SeedSequence:
-    """The seed of one target's search: `seed` and the target's float64 bytes, as integers, for entropy.
-
-    Parameters
-    ----------
-    seed : int
-        A non-negative integer drawn once per `GeneticIK.solve` from the user's `rng`.
-    target : ndarray, shape (2,)
-        Fingertip position [m].
-
-    Returns
-    -------
-    numpy.random.SeedSequence
-        The same for the same `seed` and target, whatever the rest of the batch.
-    """
-    # + 0.0 turns -0.0 into 0.0: the seed depends on the target's value, not on the sign of a zero
-    words = (np.ascontiguousarray(target, dtype=np.float64) + 0.0).view(np.uint64)
-    return np.random.SeedSequence([int(seed), *(int(w) for w in words)])
 
 
 @register_ik_method("ga")
@@ -110,6 +96,8 @@ class GeneticIK(PathIndependent):
         seed = int(np.random.default_rng(self.rng).integers(2**63))
         q = np.empty((len(targets), f.n_joints))
         failures = []
+        from scipy.optimize import differential_evolution  # here, not at import (0.2 s)
+
         for i, target in enumerate(targets):
 
             def cost(theta: NDArray[np.float64], target=target) -> NDArray[np.float64]:
@@ -120,7 +108,7 @@ class GeneticIK(PathIndependent):
             res = differential_evolution(
                 cost,
                 bounds,
-                rng=np.random.default_rng(_target_seed(seed, target)),
+                rng=np.random.default_rng(target_seed(seed, target)),
                 popsize=self.popsize,
                 maxiter=self.maxiter,
                 tol=self.tol,

@@ -188,15 +188,20 @@ class NewtonIK:
         """
         f = self.finger
         targets = np.ascontiguousarray(targets, dtype=float)
-        # the first target from every grid start at once; it keeps the first start's solution that is
-        # reached, as `solve` trying the starts in turn would (or the first start's, if none is)
-        starts = self._starts()
-        tile = np.repeat(targets[:1], len(starts), axis=0)
-        candidates = self._wrapped(tile, np.concatenate([self._continue(targets[:1], th0) for th0 in starts]))
-        good = np.flatnonzero(self._ok(tile, candidates))
-        q0 = candidates[good[0] if len(good) else 0]
+        # the first target from the grid starts in turn, keeping the first start's solution that is reached,
+        # as `solve` would (or the first start's, if none is); each candidate is judged on its own, so the
+        # search stops at the first good one
+        first = targets[:1]
+        found = None
+        for i, th0 in enumerate(self._starts()):
+            candidate = self._wrapped(first, self._continue(first, th0))
+            if i == 0:
+                q0 = candidate[0]
+            if self._ok(first, candidate)[0]:
+                found = q0 = candidate[0]
+                break
         q = np.tile(q0, (len(targets), 1))
-        if len(targets) == 1 or not len(good):
+        if len(targets) == 1 or found is None:
             return make_result(f, targets, q, self.name, self.tolerance)
         q[1:] = self._wrapped(targets[1:], self._continue(targets[1:], q0 @ self._pinv.T))
         ok = self._ok(targets, q)

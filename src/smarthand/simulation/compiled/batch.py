@@ -25,9 +25,9 @@ from smarthand.simulation.compiled.single import (
     failure_message,
 )
 from smarthand.simulation.compiled.tables import reference_table
-from smarthand.simulation.grid import StepGrid, check_positive, control_step, step_grid
+from smarthand.simulation.grid import StepGrid, check_graded, check_positive, control_step, step_grid
 from smarthand.simulation.metrics import METRIC_NAMES, Metrics
-from smarthand.simulation.preparation import scenario_reference
+from smarthand.simulation.preparation import scenario_reference, transient_rate
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationResult
 
 __all__ = ["BatchResult", "BatchRun", "RunMetric", "simulate_batch"]
@@ -237,6 +237,7 @@ def simulate_batch(
     max_torque: float = RUNAWAY_TORQUE,
     workers: int | None = None,
     memory_budget: int = 256 * 2**20,
+    dt_initial: float | None = None,
 ) -> BatchResult:
     """Run many closed loops in parallel on all cores and return their summary metrics.
 
@@ -266,6 +267,8 @@ def simulate_batch(
     memory_budget : int
         Bytes of precomputed tables (reference, gain schedules) held at once;
         larger batches of distinct weights are processed in chunks.
+    dt_initial : float, optional
+        As in `simulate_compiled`: the step at t0 of a grid graded over each run's initial transient.
 
     Returns
     -------
@@ -304,12 +307,20 @@ def simulate_batch(
     messages = ["ok"] * R
     trajectories: list[SimulationResult | None] | None = [None] * R if keep_trajectories else None
     groups: dict[tuple, list[int]] = {}
+    rates: dict[tuple, float] = {}  # the loops' transient rates, by scenario object (hashing one is not free)
     for i, r in enumerate(items):
         sc = r.scenario
         d_out = dt_out or sc.dt_out
         step = control_step(dt, conds[i], d_out, zoh)
         active = kernel_conditions_active(conds[i], zoh=zoh)
-        groups.setdefault((int(n_joints[i]), sc.t0, sc.tf, d_out, step, active), []).append(i)
+        rate = 0.0
+        if dt_initial is not None:
+            check_graded(conds[i])
+            key = (id(sc), r.finger, r.controller, r.ik)
+            if key not in rates:
+                rates[key] = transient_rate(sc, r.finger, r.controller, _reference(r))
+            rate = rates[key]
+        groups.setdefault((int(n_joints[i]), sc.t0, sc.tf, d_out, step, active, rate), []).append(i)
     previous_threads = numba.get_num_threads()
     if workers is not None:
         limit = numba.config.NUMBA_NUM_THREADS
@@ -318,8 +329,8 @@ def simulate_batch(
         numba.set_num_threads(workers)
     try:
         with _BATCH_LOCK:
-            for (n, t0, tf, d_out, step, active), idx in groups.items():
-                grid = step_grid(t0, tf, dt=step, dt_out=d_out)
+            for (n, t0, tf, d_out, step, active, rate), idx in groups.items():
+                grid = step_grid(t0, tf, dt=step, dt_out=d_out, dt_initial=dt_initial, rate=rate)
                 module = kernels(n, conditions=active)
                 for chunk in _chunks(items, idx, n, grid, memory_budget):
                     batch = _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep_trajectories)

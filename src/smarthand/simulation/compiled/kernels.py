@@ -22,6 +22,11 @@ and the torque is computed through the controller's model ``pm``:
 ``ref``, shape (2N + 1, 3, n), holds :math:`q_d, \dot q_d, \ddot q_d` at the
 stage times ``t_0, t_0 + h_0/2, t_1, ...``; ``K``, shape (m, n, 2n), the gain at
 those times (``kstep = 1``) or a constant gain (``m = 1``, ``kstep = 0``).
+In the ideal kernel, when the plant is the controller's model (``same``) and the torque is feedback
+linearized, :math:`\ddot q = M^{-1}(M(\ddot q_d - u) + N - N) = \ddot q_d - u` exactly: the loop
+integrates that, and evaluates M and N once per step (at its first stage) for the torque, its
+``max_torque`` check and the output samples; a non-finite command is reported at its own stage as the
+torque it makes. Any other plant is integrated through its own dynamics at every stage.
 With ``feedback_linearized`` off (``cond[Cond.FEEDBACK_LINEARIZED] = 0``) the torque is the outer loop's
 output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
 realistic conditions (see `run`): sampled-data control with a delay, sensor
@@ -82,6 +87,43 @@ def mass_matrix_and_bias_pair(q, dq, p, M, N, pp, Mp, Np):  # rebound likewise
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def outer_law(q, dq, z, nz, ref, i, K, ik, ki, fl, a):
+    """The outer loop u = -K[ik] [e; de] - K_I z at ref[i]: ``a = ddq_d - u`` with `fl`, else ``a = -u``.
+
+    Parameters
+    ----------
+    q, dq : ndarray, shape (n,)
+        Joint angles [rad] and rates [rad/s] the law sees.
+    z : ndarray, shape (n,)
+        Integral of the error [rad s]; read only if ``nz > 0``.
+    nz : int
+        Size of the internal state: 0 or n.
+    ref : ndarray, shape (2N + 1, 3, n)
+        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times [rad, rad/s, rad/s^2].
+    i : int
+        Stage index into `ref`.
+    K : ndarray, shape (m, n, 2n)
+        Gain table.
+    ik : int
+        Index into `K` of the gain to use.
+    ki : ndarray, shape (n,)
+        Diagonal integral gain.
+    fl : bool
+        Whether the torque is feedback linearized through the model.
+    a : ndarray, shape (n,)
+        Output: the commanded acceleration [rad/s^2] with `fl`, else the torque [N m].
+    """
+    n = N_JOINTS
+    for r in range(n):
+        u = 0.0
+        for j in range(n):
+            u -= K[ik, r, j] * (ref[i, 0, j] - q[j]) + K[ik, r, n + j] * (ref[i, 1, j] - dq[j])
+        if nz > 0:
+            u -= ki[r] * z[r]
+        a[r] = ref[i, 2, r] - u if fl else -u
+
+
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
 def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
     """The outer loop u = -K[ik] [e; de] - K_I z at ref[i], and the torque into `tau`.
 
@@ -118,13 +160,7 @@ def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
         Output: the torque [N m].
     """
     n = N_JOINTS
-    for r in range(n):
-        u = 0.0
-        for j in range(n):
-            u -= K[ik, r, j] * (ref[i, 0, j] - q[j]) + K[ik, r, n + j] * (ref[i, 1, j] - dq[j])
-        if nz > 0:
-            u -= ki[r] * z[r]
-        a[r] = ref[i, 2, r] - u if fl else -u
+    outer_law(q, dq, z, nz, ref, i, K, ik, ki, fl, a)
     for r in range(n):
         if fl:
             acc = N[r]
@@ -172,6 +208,50 @@ def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
     control_law(q, dq, z, nz, ref, i, K, ik, ki, True, M, N, a, tau)
 
 
+@njit(cache=True, error_model="numpy", _nrt=False, inline="always")
+def plant_acceleration(Mp, Np, S, L, dist):
+    """The plant's ddq into S[4]: M_p ddq = tau + d - N_p, tau in S[2], by an LDL' solve (n small, no roots).
+
+    Parameters
+    ----------
+    Mp : ndarray, shape (n, n)
+        The plant's inertia matrix [kg m^2].
+    Np : ndarray, shape (n,)
+        The plant's Coriolis and gravity terms [N m].
+    S : ndarray, shape (11, n)
+        The stage's vectors (see `_integrate`): reads tau in S[2]; writes the right-hand side to S[3],
+        ddq [rad/s^2] to S[4], D to S[5] and 1/D to S[6].
+    L : ndarray, shape (n, n)
+        Scratch: the unit lower triangular factor.
+    dist : float
+        The disturbance torque on every joint [N m].
+    """
+    n = N_JOINTS
+    for r in range(n):
+        S[3, r] = S[2, r] + dist - Np[r]
+    for j in range(n):
+        d = Mp[j, j]
+        for m in range(j):
+            d -= L[j, m] * L[j, m] * S[5, m]
+        S[5, j] = d
+        S[6, j] = 1.0 / d
+        for r in range(j + 1, n):
+            v = Mp[r, j]
+            for m in range(j):
+                v -= L[r, m] * L[j, m] * S[5, m]
+            L[r, j] = v * S[6, j]
+    for r in range(n):
+        v = S[3, r]
+        for m in range(r):
+            v -= L[r, m] * S[4, m]
+        S[4, r] = v
+    for r in range(n - 1, -1, -1):
+        v = S[4, r] * S[6, r]
+        for m in range(r + 1, n):
+            v -= L[m, r] * S[4, m]
+        S[4, r] = v
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _fail(fail, code, t, j, value):
     fail[0] = code
@@ -205,6 +285,8 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
     d1 = cond[Cond.DISTURBANCE_AMPLITUDE]
     w = 2.0 * np.pi * cond[Cond.DISTURBANCE_FREQUENCY]
     sampled = CONDITIONS and (zoh or period > 0.0)
+    # exact feedback linearization (the ideal kernel, the plant equal to the model): ddq = ddq_d - u
+    exact = not CONDITIONS and same and fl
     nb = Bt.shape[0]
     pushed = 0  # commands issued so far
     active = -1  # index of the command the actuator follows (-1: none yet, zero torque)
@@ -271,6 +353,18 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 mass_matrix_and_bias(q, dq, pp, Mp, Np)
                 for j in range(n):
                     S[2, j] = S[9, j]
+            elif exact and st > 0:
+                # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque, and its
+                # check against max_torque, at every step's first stage (so at every output sample); here only
+                # if the command is not finite, to report the torque that it makes
+                outer_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, S[1])
+                for j in range(n):
+                    if not np.isfinite(S[1, j]):
+                        mass_matrix_and_bias(q, dq, pm, M, N)
+                        control_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, M, N, S[1], S[2])
+                        for r in range(n):
+                            if not abs(S[2, r]) <= max_torque:
+                                return _fail(fail, 3, t, r, S[2, r])
             else:
                 # continuous: the law at every stage, from the true state, M, N of the model and Mp, Np of the plant
                 if same:
@@ -287,32 +381,11 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                         return _fail(fail, 3, t, j, S[2, j])
                     if CONDITIONS:
                         S[2, j] = min(max(S[2, j], -lim), lim)
-            # plant: M_p ddq = tau + d(t) - N_p
-            dist = (d0 + d1 * np.sin(w * t) if d1 != 0.0 else d0) if CONDITIONS else 0.0
-            for r in range(n):
-                S[3, r] = S[2, r] + dist - Np[r]
-            # LDL' solve (n small, no square roots): L unit lower triangular, D in S[5], 1/D in S[6]
-            for j in range(n):
-                d = Mp[j, j]
-                for m in range(j):
-                    d -= L[j, m] * L[j, m] * S[5, m]
-                S[5, j] = d
-                S[6, j] = 1.0 / d
-                for r in range(j + 1, n):
-                    v = Mp[r, j]
-                    for m in range(j):
-                        v -= L[r, m] * L[j, m] * S[5, m]
-                    L[r, j] = v * S[6, j]
-            for r in range(n):
-                v = S[3, r]
-                for m in range(r):
-                    v -= L[r, m] * S[4, m]
-                S[4, r] = v
-            for r in range(n - 1, -1, -1):
-                v = S[4, r] * S[6, r]
-                for m in range(r + 1, n):
-                    v -= L[m, r] * S[4, m]
-                S[4, r] = v
+            if exact:
+                for j in range(n):
+                    S[4, j] = S[1, j]
+            else:
+                plant_acceleration(Mp, Np, S, L, (d0 + d1 * np.sin(w * t) if d1 != 0.0 else d0) if CONDITIONS else 0.0)
             for j in range(n):
                 kk[st, j] = dq[j]
                 kk[st, n + j] = S[4, j]
@@ -354,7 +427,7 @@ def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh,
     pp, pm : ndarray, shape (4n + 1,)
         Parameters of the plant and of the controller's model (`smarthand.dynamics.codegen.dynamics_parameters`).
     same : bool
-        Whether `pp` equals `pm` (one dynamics evaluation per stage).
+        Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics once per step, see above).
     ref : ndarray, shape (2N + 1, 3, n)
         :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times ``t_0, t_0 + h_0/2, t_1, ...`` [rad, rad/s, rad/s^2].
     K : ndarray, shape (2N + 1, n, 2n) or (1, n, 2n)

@@ -56,8 +56,8 @@ from smarthand.models.scenario import Scenario
 from smarthand.simulation.compiled.kernel_module import kernels
 from smarthand.simulation.compiled.layout import condition_vector, kernel_conditions_active, plant_vector
 from smarthand.simulation.compiled.tables import reference_table
-from smarthand.simulation.grid import StepGrid, check_positive, control_step, step_grid
-from smarthand.simulation.preparation import check_compiled_run, scenario_reference
+from smarthand.simulation.grid import StepGrid, check_positive, control_step, run_step_grid
+from smarthand.simulation.preparation import check_compiled_run, scenario_reference, transient_rate
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationDivergedError, SimulationResult, divergence_message
 
 __all__ = ["SAMPLING_MODES", "compiled_result", "simulate_compiled"]
@@ -193,7 +193,7 @@ class PreparedRun:
     pp, pm : ndarray, shape (4n + 1,)
         Parameters of the plant and of the controller's model.
     same : bool
-        Whether they are equal (one dynamics evaluation per stage).
+        Whether they are equal (then the ideal kernel evaluates the dynamics once per step).
     zoh : bool
     max_torque : float
     cond : ndarray, shape (len(Cond),)
@@ -257,6 +257,7 @@ def prepare_run(
     plant_gravity: float | None,
     max_torque: float,
     conditions: Conditions | None,
+    dt_initial: float | None = None,
 ) -> PreparedRun:
     """Validate the arguments of `simulate_compiled` and build its `PreparedRun`.
 
@@ -287,6 +288,8 @@ def prepare_run(
         A commanded torque of larger magnitude [N m] is treated as divergence.
     conditions : Conditions or None
         Realistic conditions; None: the scenario's.
+    dt_initial : float or None
+        The step at t0 of a grid graded over the initial transient (see `simulate_compiled`); None: uniform.
 
     Returns
     -------
@@ -300,8 +303,12 @@ def prepare_run(
     setup = scenario.fingers[finger_name]
     n = setup.finger.n_joints
     d_out = dt_out or scenario.dt_out
-    grid = step_grid(scenario.t0, scenario.tf, dt=control_step(dt, cond, d_out, zoh), dt_out=d_out)
+    step = control_step(dt, cond, d_out, zoh)  # a bad step is refused before the reference is built
     ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
+    rate = 0.0 if dt_initial is None else transient_rate(scenario, finger_name, controller_name, ref)
+    grid = run_step_grid(
+        scenario.t0, scenario.tf, step=step, dt_out=d_out, conditions=cond, dt_initial=dt_initial, rate=rate
+    )
     check_compiled_run(scenario, finger_name, controller_name, conditions=cond, grid=grid, zoh=zoh, reference=ref)
     outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
     table = reference_table(ref, grid.stage_times, n)
@@ -339,6 +346,7 @@ def simulate_compiled(
     plant_gravity: float | None = None,
     max_torque: float = RUNAWAY_TORQUE,
     conditions: Conditions | None = None,
+    dt_initial: float | None = None,
 ) -> SimulationResult:
     """Run one finger of `scenario` under a registered controller with the compiled fixed-step RK4 engine.
 
@@ -376,6 +384,13 @@ def simulate_compiled(
         Realistic conditions (`smarthand.models.conditions`); default the scenario's. With
         sampled-data control the step is shortened to divide the control period; samples and
         delays are rounded up to step times.
+    dt_initial : float, optional
+        Grade the steps over the initial transient: the step at t0 [s], growing geometrically at the rate
+        of the closed loop's fastest decaying mode up to `dt` (`smarthand.simulation.grid.step_grid`). The
+        paper's runs make nearly all of their RK4 error in the first 0.1 s, where the initial error
+        excites the fast modes (the PID's at -99 1/s): ``dt=0.01, dt_initial=5e-4`` is within 1e-6 rad of
+        the tight adaptive solution with ±10 % plant errors, at about a quarter of the steps of the
+        uniform 2.5 ms that the same accuracy needs. Default: a uniform grid.
 
     Returns
     -------
@@ -411,6 +426,7 @@ def simulate_compiled(
         plant_gravity=plant_gravity,
         max_torque=max_torque,
         conditions=conditions,
+        dt_initial=dt_initial,
     )
     code, q, dq, tau, _e, fail = prep.run()
     if code != 0:

@@ -1,0 +1,244 @@
+r"""Damped least-squares Newton inverse kinematics of spatial fingers, in the independent coordinates.
+
+Solves :math:`f(\theta) = p(S\theta) - p^* = 0` (three equations, ``k`` unknowns) with damped least-squares
+steps (Levenberg's form),
+
+.. math:: \Delta\theta = -(J_\theta^T J_\theta + \mu I)^{-1} J_\theta^T f
+          = -J_\theta^T (J_\theta J_\theta^T + \mu I)^{-1} f,
+
+the first form for ``k <= 3`` (a square or tall system: Gauss-Newton on a consistent least-squares problem,
+quadratic where the target is reached) and the second, the same step, for redundant chains (``k > 3``: the
+minimum-norm step, which leaves the null space of :math:`J_\theta` alone); a step is shortened so that no
+coordinate moves by more than `MAX_STEP`. Lengths are in units of
+`SpatialFinger.reach`, so :math:`\mu` and the stopping rule do not depend on the finger's size. Each target starts
+from the given joint angles (path continuation) or from a seeded set of starts in the joint-limited box
+(its centre first); the first solution within the joint limits and the tolerance is kept.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from smarthand._validation import SmarthandError
+from smarthand.kinematics.spatial import coupled_fingertip_jacobian, fingertip_position
+from smarthand.kinematics.spatial_ik.base import (
+    LIMIT_SLACK,
+    POSITION_TOLERANCE,
+    SpatialIKResult,
+    bounded_box,
+    make_spatial_result,
+    register_spatial_ik_method,
+)
+from smarthand.models.spatial import SpatialFinger
+
+__all__ = ["MAX_STEP", "SpatialNewtonIK", "spatial_newton_solve"]
+
+#: The largest change of any independent coordinate in one Newton step [rad].
+MAX_STEP = 0.5
+
+
+def spatial_newton_solve(
+    finger: SpatialFinger,
+    targets: NDArray[np.float64],
+    theta0: NDArray[np.float64],
+    *,
+    max_iterations: int = 50,
+    damping: float = 1e-14,
+    fixed: NDArray[np.bool_] | None = None,
+) -> NDArray[np.float64]:
+    r"""Damped least-squares Newton iterations from `theta0` for `targets` (see the module docstring).
+
+    Each target iterates until its largest step is below 1e-15 rad, or for `max_iterations`.
+
+    Parameters
+    ----------
+    finger : SpatialFinger
+    targets : ndarray, shape (m, 3)
+        Fingertip positions in the base frame [m].
+    theta0 : ndarray, shape (m, k)
+        Starting independent coordinates [rad].
+    max_iterations : int
+        Largest number of steps.
+    damping : float
+        :math:`\mu` (dimensionless: the Jacobian is in units of the reach per radian).
+    fixed : ndarray of bool, shape (m, k), optional
+        Coordinates held at their starting values (the reduced problem on a joint limit).
+
+    Returns
+    -------
+    theta : ndarray, shape (m, k)
+        Independent coordinates [rad]; not checked against the targets or the limits.
+    """
+    S = finger.coupling_matrix
+    k = S.shape[1]
+    theta = np.array(theta0, dtype=float)
+    unit = 1.0 / finger.reach
+    active = np.ones(len(theta), dtype=bool)
+    for _ in range(max_iterations):
+        if not active.any():
+            break
+        th = theta[active]
+        r = (fingertip_position(finger, th @ S.T) - targets[active]) * unit
+        J = coupled_fingertip_jacobian(finger, th) * unit
+        if fixed is not None:
+            J = np.where(fixed[active][:, None, :], 0.0, J)
+        JT = np.swapaxes(J, -1, -2)
+        if k <= 3:
+            step = -np.linalg.solve(JT @ J + damping * np.eye(k), JT @ r[..., None])[..., 0]
+        else:
+            step = -(JT @ np.linalg.solve(J @ JT + damping * np.eye(3), r[..., None]))[..., 0]
+        # a step longer than MAX_STEP is shortened to it: far from a solution (near a singular Jacobian) a full
+        # step throws the coordinates many turns away, where a coupled joint cannot be brought back
+        size = np.max(np.abs(step), axis=-1, keepdims=True)
+        step = step * np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))
+        theta[active] = th + step
+        idx = np.flatnonzero(active)
+        active[idx[np.max(np.abs(step), axis=-1) < 1e-15]] = False
+    return theta
+
+
+@register_spatial_ik_method("newton")
+class SpatialNewtonIK:
+    """Damped least-squares Newton for any spatial chain, with its joint limits and coupling.
+
+    Parameters
+    ----------
+    finger : SpatialFinger
+    tolerance : float
+        Distance from a target within which it counts as reached [m].
+    starts : int
+        Starting points tried in turn for a target not yet reached: the centre of the joint-limited box of
+        independent coordinates (`SpatialFinger.independent_limits`, an unbounded side taken at :math:`\\pm\\pi`), then
+        ``starts - 1`` seeded uniform draws in it.
+    max_iterations : int
+        Largest number of steps from each start.
+    rng : numpy.random.Generator, int or None
+        Seed of the starts (drawn once, when the solver is built).
+    """
+
+    name = "newton"
+
+    def __init__(
+        self,
+        finger: SpatialFinger,
+        *,
+        tolerance: float = POSITION_TOLERANCE,
+        starts: int = 32,
+        max_iterations: int = 50,
+        rng: np.random.Generator | int | None = 0,
+    ):
+        if not isinstance(starts, (int, np.integer)) or isinstance(starts, bool) or starts < 1:
+            raise SmarthandError(f"`starts` must be a positive int, got {starts!r}")
+        if not isinstance(max_iterations, (int, np.integer)) or isinstance(max_iterations, bool) or max_iterations < 1:
+            raise SmarthandError(f"`max_iterations` must be a positive int, got {max_iterations!r}")
+        self.finger = finger
+        self.tolerance = float(tolerance)
+        self.max_iterations = int(max_iterations)
+        box = bounded_box(finger)
+        draws = np.random.default_rng(rng).uniform(box[:, 0], box[:, 1], size=(int(starts) - 1, len(box)))
+        #: Starting independent coordinates, shape (starts, k) [rad].
+        self.starts = np.vstack([box.mean(axis=1), draws])
+        self._pinv = np.linalg.pinv(finger.coupling_matrix)
+
+    def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> SpatialIKResult:
+        """Newton from `initial`, then from each start in turn for the targets not yet reached.
+
+        A target keeps the first solution within the joint limits and `tolerance`; one never reached keeps
+        the solution from `initial` or, without it, from the first start (flagged, never clipped).
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 3)
+            Fingertip positions in the base frame [m].
+        initial : ndarray, shape (m, n), optional
+            Starting joint angles [rad] (e.g. the previous node of a path).
+
+        Returns
+        -------
+        SpatialIKResult
+        """
+        f = self.finger
+        targets = np.asarray(targets, dtype=float)
+        m, k = len(targets), f.n_independent
+        best = np.zeros((m, k))
+        done = np.zeros(m, dtype=bool)
+        if initial is not None:
+            best = self._converge(targets, np.asarray(initial, dtype=float) @ self._pinv.T)
+            done = self._ok(targets, best)
+        todo = np.flatnonzero(~done)
+        for i, th0 in enumerate(self.starts):
+            if len(todo) == 0:
+                break
+            theta = self._converge(targets[todo], np.tile(th0, (len(todo), 1)))
+            ok = self._ok(targets[todo], theta)
+            keep = ok if (initial is not None or i > 0) else np.ones(len(todo), dtype=bool)
+            best[todo[keep]] = theta[keep]
+            todo = todo[~ok]
+        return make_spatial_result(f, targets, best, self.name, self.tolerance)
+
+    def solve_path(self, targets: NDArray[np.float64]) -> SpatialIKResult:
+        """Solve a path of targets by continuation: each node's Newton iteration starts from the previous solution.
+
+        The first node is solved as by `solve` (from the starts); a node not reached from the previous
+        solution is solved again as `solve` with ``initial`` (the previous solution, then every start).
+
+        Parameters
+        ----------
+        targets : ndarray, shape (m, 3)
+            Fingertip positions along the path, in the base frame [m].
+
+        Returns
+        -------
+        SpatialIKResult
+        """
+        targets = np.asarray(targets, dtype=float)
+        theta = np.empty((len(targets), self.finger.n_independent))
+        S = self.finger.coupling_matrix
+        for i in range(len(targets)):
+            node = targets[i : i + 1]
+            if i == 0:
+                theta[0] = self.solve(node).theta[0]
+                continue
+            th = self._converge(node, theta[i - 1 : i])
+            if not self._ok(node, th)[0]:
+                th = self.solve(node, initial=theta[i - 1 : i] @ S.T).theta
+            theta[i] = th[0]
+        return make_spatial_result(self.finger, targets, theta, self.name, self.tolerance)
+
+    def _converge(self, targets: NDArray[np.float64], theta0: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Newton from `theta0`, then the converged coordinates brought into the limits where only nominally out.
+
+        Each joint that is its own independent coordinate (coefficient 1) is shifted by whole turns towards
+        the centre of its limits (the fingertip is 2 pi periodic in it) and re-converged; coordinates within
+        `LIMIT_SLACK` outside the box are put on it and the others re-converged with them held there (at a
+        singular corner Newton stops ~1e-8 rad outside), as the planar `NewtonIK` does.
+        """
+        f = self.finger
+        theta = spatial_newton_solve(f, targets, theta0, max_iterations=self.max_iterations)
+        S = f.coupling_matrix
+        lim = f.limits_array
+        q = theta @ S.T
+        shifted = np.zeros(len(q), dtype=bool)
+        for i, row in enumerate(S):
+            nz = np.flatnonzero(row)
+            if len(nz) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0:
+                turns = np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))
+                q[:, i] -= 2 * np.pi * turns
+                shifted |= turns != 0
+        theta = q @ self._pinv.T
+        if shifted.any():
+            theta[shifted] = spatial_newton_solve(f, targets[shifted], theta[shifted], max_iterations=5)
+        box = f.independent_limits
+        near = (theta >= box[:, 0] - LIMIT_SLACK) & (theta <= box[:, 1] + LIMIT_SLACK)
+        clipped = near & ((theta < box[:, 0]) | (theta > box[:, 1]))
+        theta = np.where(near, np.clip(theta, box[:, 0], box[:, 1]), theta)
+        rows = clipped.any(axis=1)
+        if rows.any():
+            theta[rows] = spatial_newton_solve(f, targets[rows], theta[rows], max_iterations=20, fixed=clipped[rows])
+        return theta
+
+    def _ok(self, targets: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.bool_]:
+        q = theta @ self.finger.coupling_matrix.T
+        err = np.linalg.norm(fingertip_position(self.finger, q) - targets, axis=-1)
+        return self.finger.within_limits(q) & (err <= self.tolerance)
