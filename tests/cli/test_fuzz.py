@@ -59,6 +59,7 @@ BASE = {
     "train-anfis": ["train-anfis", "--finger", "thumb", "--config", "tiny.toml", "--out", "m.npz"],
     "ik-benchmark": ["ik-benchmark", "--n-targets", "2", "--ga-targets", "1", "--config", "tiny.toml"],
     "config show": ["config", "show"],
+    "export urdf": ["export", "urdf", "--preset", "paper", "--out", "hand.urdf"],
     "study robustness": [
         *("study", "robustness", "--n", "1", "--controllers", "pd", "--fingers", "thumb"),
         *("--config", "tiny.toml", "--out", "out"),

@@ -115,6 +115,7 @@ EMPTY_OUT = {
     "ik-benchmark": ["ik-benchmark", "--n-targets", "1"],
     "study robustness": ["study", "robustness", "--n", "1"],
     "study sweep": ["study", "sweep", "--controller", "pid", "--x", "kp=1", "--y", "kd=1"],
+    "export urdf": ["export", "urdf"],
 }
 
 

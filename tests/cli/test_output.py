@@ -352,6 +352,7 @@ FILE_COMMANDS = {
     "simulate": ["simulate", "--finger", "thumb", "--controller", "pid"],
     "train-anfis": ["train-anfis", "--finger", "thumb"],
     "ik": ["ik", "--finger", "thumb", "--method", "newton", "--targets", "targets.csv"],
+    "export urdf": ["export", "urdf", "--preset", "paper"],
 }
 
 

@@ -76,7 +76,7 @@ def test_the_console_gives_each_run_its_own_time_and_the_warnings(tmp_path, caps
     monkeypatch.setattr(reproduce, "compiled_code_cached", lambda: True)
     assert main(["reproduce", "--config", _short(tmp_path), "--out", str(tmp_path / "res")]) == 0
     captured = capsys.readouterr()
-    ran = re.findall(r"^  ran (\S+) +\[(\d)/6\] \(\d+ dynamics evaluations, +([\d.]+) s\)$", captured.out, re.M)
+    ran = re.findall(r"^  ran (\S+) +\[(\d)/6\] \(\d+ closed-loop evaluations, +([\d.]+) s\)$", captured.out, re.M)
     keys = ["pid/thumb", "lqr/thumb", "pid/index", "lqr/index", "anfis+lqr/thumb", "anfis+lqr/index"]
     assert [k for k, _, _ in ran] == keys
     assert [int(i) for _, i, _ in ran] == [1, 2, 3, 4, 5, 6]

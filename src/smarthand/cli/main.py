@@ -108,6 +108,34 @@ def _add_study_parsers(sub) -> None:
     s.set_defaults(func=in_cli_language(cmd_study_sweep))
 
 
+def _add_export_parsers(sub) -> None:
+    from smarthand.cli.arguments import in_cli_language
+    from smarthand.cli.export import cmd_export_urdf
+    from smarthand.models.hand_presets import HAND_PRESETS
+
+    p = _command(sub, "export", help="write a hand for other tools: urdf (links, joints, limits, couplings)")
+    esub = p.add_subparsers(dest="export_command", required=True, metavar="FORMAT")
+
+    u = _command(
+        esub, "urdf", help="write a hand preset as URDF: links with inertials, revolute joints, mimic couplings"
+    )
+    u.epilog = (
+        "The hand comes from a hand preset: a scenario file cannot carry a hand yet (its [hand] table is "
+        "future work), so there is no --config. Beside the URDF, OUT.json records the palm link, the hand's "
+        "orientation and gravity (not part of URDF) and what produced the file."
+    )
+    u.add_argument(
+        "--preset",
+        default="paper",
+        metavar="{" + ",".join(HAND_PRESETS) + "}",
+        help="hand preset: paper (the paper's thumb and index, 5 joints, default), five-finger (14 joints), "
+        "anatomical (20 joints)",
+    )
+    u.add_argument("--out", required=True, help="URDF file to write (and OUT.json, its record)")
+    u.add_argument("--force", action="store_true", help="replace the output file if it exists")
+    u.set_defaults(func=in_cli_language(cmd_export_urdf))
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The command line's parser: every command, its options, and the function that runs it (``func``).
 
@@ -202,6 +230,7 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=in_cli_language(cmd_config_show))
 
     _add_study_parsers(sub)
+    _add_export_parsers(sub)
     return parser
 
 

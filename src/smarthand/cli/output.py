@@ -78,8 +78,9 @@ def provenance(scenario, args: argparse.Namespace) -> dict:
 
     Parameters
     ----------
-    scenario : Scenario
-        The scenario the command ran.
+    scenario : Scenario or None
+        The scenario the command ran; None for a command that runs none (its record then has no ``seeds``
+        nor ``scenario``).
     args : argparse.Namespace
         The parsed command line.
     """
@@ -89,16 +90,21 @@ def provenance(scenario, args: argparse.Namespace) -> dict:
             deps[dist] = version(dist)
         except PackageNotFoundError:
             deps[dist] = None
-    seeds = {f"ik.{m}.seed": o["seed"] for m, o in scenario.ik_options.items() if "seed" in o}
-    return {
+    record = {
         "arguments": {k: v for k, v in vars(args).items() if k != "func"},
-        "seeds": seeds,
+        "seeds": None,
         "smarthand_version": smarthand.__version__,
         "python": platform.python_version(),
         "platform": platform.platform(),
         "dependencies": deps,
-        "scenario": scenario_record(scenario.raw),
+        "scenario": None,
     }
+    if scenario is None:
+        del record["seeds"], record["scenario"]
+    else:  # filled in place, so the keys keep their order
+        record["seeds"] = {f"ik.{m}.seed": o["seed"] for m, o in scenario.ik_options.items() if "seed" in o}
+        record["scenario"] = scenario_record(scenario.raw)
+    return record
 
 
 def scenario_record(raw: Any) -> Any:

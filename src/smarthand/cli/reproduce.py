@@ -140,7 +140,8 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         nonlocal last, done
         now = time.perf_counter()
         done += 1
-        print(f"  ran {key:<16} [{done}/{n_runs}] ({res.nfev} dynamics evaluations, {now - last:5.1f} s)", flush=True)
+        line = f"  ran {key:<16} [{done}/{n_runs}] ({res.nfev} closed-loop evaluations, {now - last:5.1f} s)"
+        print(line, flush=True)
         last = now
 
     with atomic_directory(out, force=args.force) as tmp:

@@ -396,7 +396,7 @@ def simulate_compiled(
     -------
     SimulationResult
         ``tau`` is the actuator's torque (after limits, before the disturbance). ``nfev`` counts
-        dynamics evaluations (4 per step, plus one at ``tf``); ``info`` records the engine, step,
+        evaluations of the closed loop (4 RK4 stages per step, plus one at ``tf``); ``info`` records the engine, step,
         number of steps and sampling.
 
     Raises
