@@ -115,6 +115,44 @@ def test_an_interruption_lost_in_a_finalizer_stops_the_commit():
     assert committed == []
 
 
+def test_a_lost_interruption_then_an_error_still_removes_the_partial_output(tmp_path):
+    # the cleanup of the error must run although an interruption is pending (it holds signals too)
+    with pytest.raises(Interrupted):
+        with handled_signals():
+            with atomic_directory(tmp_path / "out"):
+                obj = _SignalledWhileFinalized(signal.SIGINT)
+                del obj
+                raise OSError("disk full")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_interruption_that_code_caught_stops_the_commit():
+    committed = []
+    with pytest.raises(Interrupted):
+        with handled_signals():
+            try:
+                os.kill(os.getpid(), signal.SIGTERM)
+                time.sleep(1)
+            except KeyboardInterrupt:
+                pass  # e.g. an optional import's fallback
+            with uninterrupted():
+                committed.append("renamed")
+    assert committed == []
+
+
+def test_a_nested_block_keeps_the_outer_blocks_lost_interruption():
+    committed = []
+    with pytest.raises(Interrupted):
+        with handled_signals():
+            obj = _SignalledWhileFinalized(signal.SIGINT)
+            del obj
+            with handled_signals():
+                pass
+            with uninterrupted():
+                committed.append("renamed")
+    assert committed == []
+
+
 def test_an_exception_a_signal_turned_into_another_is_that_signal():
     # raised inside an extension module's initialisation, the interruption comes out as an ImportError
     with pytest.raises(Interrupted) as exc:

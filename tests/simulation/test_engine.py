@@ -124,6 +124,28 @@ def test_batch_equals_single_runs(short_paper, refs):
     np.testing.assert_array_equal(res.metric("rms_error_rad")[:, 0], res.values[:, 2, 0])
 
 
+def test_a_batch_of_runs_with_different_grids_equals_the_single_runs(short_paper):
+    # time-scaled motions (each its own horizon and output sampling), two steps, a graded grid: one batch
+    from smarthand.analysis.robustness import time_scaled
+
+    scenarios = [time_scaled(short_paper, d) for d in (0.4, 1.3, 2.0)]
+    runs = [BatchRun(s, f, c) for s in scenarios for f in FINGERS for c in ("pid", "lqr")]
+    for dt, dt_initial in ((1e-3, None), (2e-3, 5e-4)):
+        res = simulate_batch(runs, dt=dt, dt_initial=dt_initial, keep_trajectories=True)
+        assert res.success.all()
+        for i, r in enumerate(runs):
+            single = simulate_compiled(r.scenario, r.finger, r.controller, dt=dt, dt_initial=dt_initial)
+            for name in ("t", "q", "dq", "tau", "q_des"):
+                np.testing.assert_array_equal(getattr(res.trajectories[i], name), getattr(single, name))
+            np.testing.assert_allclose(
+                res.values[i, :, : single.q.shape[1]].T,
+                np.array(list(tracking_metrics(single.t, single.e, single.tau).as_dict().values())).T,
+                rtol=1e-12, atol=1e-15,
+            )  # fmt: skip
+    alone = simulate_batch(runs[-1:], dt=2e-3, dt_initial=5e-4, keep_trajectories=True)
+    np.testing.assert_array_equal(alone.trajectories[0].q, res.trajectories[-1].q)  # nor on what else is in it
+
+
 def test_a_batch_metric_is_labelled_by_run_and_joint(short_paper):
     runs = [BatchRun(short_paper, f, c) for f in FINGERS for c in ("pid", "lqr_inf")]
     batch = simulate_batch(runs, dt=2e-3)
@@ -283,6 +305,12 @@ def test_graded_grid_is_refused_with_a_control_rate(short_paper):
         simulate_compiled(sampled, "thumb", "pid", dt_initial=1e-4)
     with pytest.raises(SmarthandError, match=r"`dt_initial` grades"):
         simulate_batch([BatchRun(sampled, "thumb", "pid")], dt_initial=1e-4)
+    with pytest.raises(SmarthandError, match=r"`dt_initial` grades .* sampling 'zoh'"):
+        simulate_compiled(short_paper, "thumb", "pid", sampling="zoh", dt_initial=1e-4)
+    with pytest.raises(SmarthandError, match=r"`dt_initial` grades .* sampling 'zoh'"):
+        simulate_batch([BatchRun(short_paper, "thumb", "pid")], sampling="zoh", dt_initial=1e-4)
+    graded = simulate_compiled(short_paper, "thumb", "pid", dt=0.01, dt_initial=1e-3)
+    assert graded.info["first_step_s"] == pytest.approx(1e-3) and graded.info["step_s"] == pytest.approx(0.01)
 
 
 @pytest.mark.parametrize("controller", ["pid", "lqr"])

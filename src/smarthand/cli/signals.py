@@ -8,9 +8,11 @@ renames, so that outputs appear all together or not at all.
 
 An exception raised by a signal handler is lost when the signal lands inside a finalizer (a ``__del__``, a
 weakref callback): Python reports it as "Exception ignored in ..." and goes on; inside an extension module's
-initialisation it becomes an ImportError. So the handler also records the signal; within `handled_signals`
-such a lost `Interrupted` is not printed, and it is raised again before any output is committed
-(`uninterrupted`), in place of any other exception, and when the command would otherwise return.
+initialisation it becomes an ImportError; code may catch it. So the handler also records the signal; within
+`handled_signals` such a lost `Interrupted` is not printed, and it is raised again before any output is
+committed (`uninterrupted`, unless an exception is already unwinding: its cleanup runs), in place of any
+other exception, and when the command would otherwise return. The handlers are swapped with the signals
+blocked (POSIX), so one arriving meanwhile reaches the handler in place after the swap.
 
 Only the standard library: the console script imports this before anything heavy, so that a signal during
 the imports of NumPy and Numba is handled like any other.
@@ -48,10 +50,8 @@ class Interrupted(KeyboardInterrupt):
         self.signum = signum
 
 
-#: Signals received under `handled_signals` whose `Interrupted` has not reached it yet.
+#: Signals received under the innermost `handled_signals`; its block has not ended by their `Interrupted` yet.
 _pending: list[int] = []
-#: Those whose `Interrupted` a finalizer swallowed, not raised again yet.
-_lost: list[int] = []
 
 
 def _raise(signum: int, frame: object) -> None:
@@ -61,20 +61,34 @@ def _raise(signum: int, frame: object) -> None:
 
 def _quiet_lost_interruptions(previous):
     def hook(unraisable) -> None:
-        if isinstance(unraisable.exc_value, Interrupted):
-            _lost.append(unraisable.exc_value.signum)  # raised again by `raise_pending`, not printed
-        else:
+        if not isinstance(unraisable.exc_value, Interrupted):  # a lost one stays in _pending: raised again later
             previous(unraisable)
 
     return hook
 
 
 def raise_pending() -> None:
-    """Raise `Interrupted` again for a signal whose exception a finalizer swallowed; nothing if there is none."""
-    if _lost:
-        signum = _lost[0]
-        _lost.clear()  # in flight again: the cleanup it causes must not raise it once more
-        raise Interrupted(signum)
+    """Raise `Interrupted` for a signal received whose exception was lost (a finalizer, code that caught it).
+
+    Nothing while an exception is unwinding (the interruption itself, or whatever it caused, with its
+    cleanup still to run), nor when no signal was received.
+    """
+    if _pending and sys.exc_info()[1] is None:
+        raise Interrupted(_pending[0])
+
+
+@contextlib.contextmanager
+def _signals_blocked() -> Iterator[None]:
+    # POSIX: a signal arriving while the handlers are swapped waits, and reaches the handler in place after
+    mask = getattr(signal, "pthread_sigmask", None)
+    if mask is None:
+        yield
+        return
+    old = mask(signal.SIG_BLOCK, HANDLED_SIGNALS)
+    try:
+        yield
+    finally:
+        mask(signal.SIG_SETMASK, old)
 
 
 def _on_main_thread() -> bool:
@@ -94,13 +108,14 @@ def handled_signals() -> Iterator[None]:
         return
     previous: dict[int, object] = {}
     hook = sys.unraisablehook
+    outer = _pending[:]  # a nested block keeps the outer one's signals
     _pending.clear()
-    _lost.clear()
     try:
-        sys.unraisablehook = _quiet_lost_interruptions(hook)
-        for sig in HANDLED_SIGNALS:
-            if signal.getsignal(sig) is not signal.SIG_IGN:
-                previous[sig] = signal.signal(sig, _raise)
+        with _signals_blocked():
+            sys.unraisablehook = _quiet_lost_interruptions(hook)
+            for sig in HANDLED_SIGNALS:
+                if signal.getsignal(sig) is not signal.SIG_IGN:
+                    previous[sig] = signal.signal(sig, _raise)
         try:
             yield
         except KeyboardInterrupt:
@@ -114,11 +129,11 @@ def handled_signals() -> Iterator[None]:
         if _pending:  # swallowed on the way (in a finalizer, or by code that caught it) yet never raised here
             raise Interrupted(_pending[0])
     finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, signal.SIG_DFL if handler is None else handler)
-        sys.unraisablehook = hook
-        _pending.clear()
-        _lost.clear()
+        with _signals_blocked():
+            for sig, handler in previous.items():
+                signal.signal(sig, signal.SIG_DFL if handler is None else handler)
+            sys.unraisablehook = hook
+            _pending[:] = outer
 
 
 def interruption(exc: KeyboardInterrupt) -> tuple[str, int]:
@@ -152,7 +167,7 @@ def uninterrupted() -> Iterator[None]:
     if not _on_main_thread():
         yield
         return
-    raise_pending()  # a signal lost in a finalizer before the commit: commit nothing
+    raise_pending()  # a signal received whose exception was lost: commit nothing
     held: list[int] = []
     previous: dict[int, object] = {}
     try:

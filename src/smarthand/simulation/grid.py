@@ -213,6 +213,7 @@ def run_step_grid(
     conditions: Conditions,
     dt_initial: float | None = None,
     rate: float = 0.0,
+    zoh: bool = False,
 ) -> StepGrid:
     """The step grid of a compiled run: uniform, or graded over the initial transient (`step_grid`).
 
@@ -230,6 +231,8 @@ def run_step_grid(
         The step at `t0` [s]; default a uniform grid.
     rate : float
         Decay rate of the loop's fastest mode [1/s] (`smarthand.simulation.preparation.transient_rate`).
+    zoh : bool
+        Zero-order-hold sampling every step.
 
     Raises
     ------
@@ -238,17 +241,24 @@ def run_step_grid(
     """
     if dt_initial is None:
         return step_grid(t0, tf, dt=step, dt_out=dt_out)
-    check_graded(conditions)
+    check_graded(conditions, zoh=zoh)
     return step_grid(t0, tf, dt=step, dt_out=dt_out, dt_initial=dt_initial, rate=rate)
 
 
-def check_graded(conditions: Conditions) -> None:
-    """Refuse a graded grid (`dt_initial`) for a run with a control rate, whose steps divide its period.
+def check_graded(conditions: Conditions, *, zoh: bool = False) -> None:
+    """Refuse a graded grid (`dt_initial`) for a sampled controller: a control rate, or one sample per step.
 
     Parameters
     ----------
     conditions : Conditions
+    zoh : bool
+        Zero-order-hold sampling every step (the sampling period would vary with the step).
     """
+    if zoh:
+        raise SmarthandError(
+            "`dt_initial` grades the steps of a continuous-time controller; with sampling 'zoh' the controller "
+            "samples every step, so its period would vary: leave `dt_initial` out or use sampling='stage'"
+        )
     if conditions.control.period > 0:
         raise SmarthandError(
             "`dt_initial` grades the steps of a continuous-time controller; with conditions.control.rate = "

@@ -241,10 +241,11 @@ def simulate_batch(
 ) -> BatchResult:
     """Run many closed loops in parallel on all cores and return their summary metrics.
 
-    Runs are grouped by number of joints, horizon, output sampling, step and kernel (ideal or with
-    conditions); each group runs in one compiled parallel loop (Numba ``prange``, one run per iteration,
-    threads over the cores). References and LQR gain schedules are computed once per distinct finger
-    path and LQR weights and shared by the runs that use them. Metrics are computed inside the compiled
+    Runs are grouped by number of joints and kernel (ideal or with conditions); each group runs in one
+    compiled parallel loop (Numba ``prange``, one run per iteration, threads over the cores), each run on
+    its own step grid (horizon, output sampling, step: runs with equal grids share one). References and
+    LQR gain schedules are computed once per distinct finger path, LQR weights and grid and shared by the
+    runs that use them. Metrics are computed inside the compiled
     loop from the output samples, exactly as `smarthand.simulation.metrics.tracking_metrics` computes them;
     trajectories are not kept unless asked. A run's result never depends on the other runs of its batch.
 
@@ -307,6 +308,8 @@ def simulate_batch(
     messages = ["ok"] * R
     trajectories: list[SimulationResult | None] | None = [None] * R if keep_trajectories else None
     groups: dict[tuple, list[int]] = {}
+    grids: list[StepGrid] = []
+    refs = _references(items)
     rates: dict[tuple, float] = {}  # the loops' transient rates, by scenario object (hashing one is not free)
     for i, r in enumerate(items):
         sc = r.scenario
@@ -315,12 +318,13 @@ def simulate_batch(
         active = kernel_conditions_active(conds[i], zoh=zoh)
         rate = 0.0
         if dt_initial is not None:
-            check_graded(conds[i])
+            check_graded(conds[i], zoh=zoh)
             key = (id(sc), r.finger, r.controller, r.ik)
             if key not in rates:
-                rates[key] = transient_rate(sc, r.finger, r.controller, _reference(r))
+                rates[key] = transient_rate(sc, r.finger, r.controller, refs[i])
             rate = rates[key]
-        groups.setdefault((int(n_joints[i]), sc.t0, sc.tf, d_out, step, active, rate), []).append(i)
+        grids.append(step_grid(sc.t0, sc.tf, dt=step, dt_out=d_out, dt_initial=dt_initial, rate=rate))
+        groups.setdefault((int(n_joints[i]), active), []).append(i)
     previous_threads = numba.get_num_threads()
     if workers is not None:
         limit = numba.config.NUMBA_NUM_THREADS
@@ -329,11 +333,12 @@ def simulate_batch(
         numba.set_num_threads(workers)
     try:
         with _BATCH_LOCK:
-            for (n, t0, tf, d_out, step, active, rate), idx in groups.items():
-                grid = step_grid(t0, tf, dt=step, dt_out=d_out, dt_initial=dt_initial, rate=rate)
+            for (n, active), idx in groups.items():
                 module = kernels(n, conditions=active)
-                for chunk in _chunks(items, idx, n, grid, memory_budget):
-                    batch = _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep_trajectories)
+                for chunk in _chunks(items, refs, idx, n, grids, memory_budget):
+                    batch = _run_chunk(
+                        items, refs, conds, chunk, n, grids, module, zoh, max_torque, keep_trajectories
+                    )  # fmt: skip
                     for i, ok, message, traj in batch:
                         success[i] = ok
                         messages[i] = message
@@ -354,8 +359,17 @@ def simulate_batch(
     )
 
 
-def _reference(run: BatchRun):
-    return scenario_reference(run.scenario, run.finger, ik=run.ik)
+def _references(items: list[BatchRun]) -> list:
+    """Each run's reference, built once per distinct scenario object, finger and IK method (the memo of
+    `scenario_reference` holds only a few, and hashing a scenario for each of many runs is not free)."""
+    seen: dict[tuple, object] = {}
+    out = []
+    for r in items:
+        key = (id(r.scenario), r.finger, r.ik)
+        if key not in seen:
+            seen[key] = scenario_reference(r.scenario, r.finger, ik=r.ik)
+        out.append(seen[key])
+    return out
 
 
 def _gain_key(run: BatchRun) -> tuple:
@@ -366,15 +380,15 @@ def _gain_key(run: BatchRun) -> tuple:
     return ("other", run.controller, id(sc), run.finger)
 
 
-def _chunks(items: list[BatchRun], idx: list[int], n: int, grid: StepGrid, budget: int):
+def _chunks(items: list[BatchRun], refs: list, idx: list[int], n: int, grids: list[StepGrid], budget: int):
     """Split `idx` into chunks whose distinct reference tables and gain schedules fit in `budget` bytes."""
-    S = len(grid.stage_times)
-    cost = {"ref": S * 3 * n * 8, "lqr": S * 2 * n * n * 8}
     chunk: list[int] = []
     seen: set = set()
     used = 0
     for i in idx:
-        keys = [("ref", id(_reference(items[i]))), _gain_key(items[i])]
+        S = len(grids[i].stage_times)
+        cost = {"ref": S * 3 * n * 8, "lqr": S * 2 * n * n * 8}
+        keys = [("ref", id(refs[i]), id(grids[i])), (*_gain_key(items[i]), id(grids[i]))]
         extra = sum(cost.get(k[0], 0) for k in keys if k not in seen)
         if chunk and used + extra > budget:
             yield chunk
@@ -387,17 +401,22 @@ def _chunks(items: list[BatchRun], idx: list[int], n: int, grid: StepGrid, budge
         yield chunk
 
 
-def _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep):
+def _run_chunk(items, refs, conds, chunk, n, grids, module, zoh, max_torque, keep):
     """Run one chunk in the parallel kernel; yields ``(i, ok, message, (metrics, trajectory))`` per run."""
-    ref_rows: dict[int, int] = {}
+    m = len(chunk)
+    grid_rows: dict[int, int] = {}  # id of a distinct grid -> its index in the chunk's grid arrays
+    chunk_grids: list[StepGrid] = []
+    ref_rows: dict[tuple, int] = {}
     ref_list = []
+    ref_used = 0
     gain_rows: dict[tuple, tuple] = {}
     gain_list = []
     offset = 0
-    m = len(chunk)
-    ref_idx = np.empty(m, dtype=np.int64)
+    grid_of = np.empty(m, dtype=np.int64)
+    ref_off = np.empty(m, dtype=np.int64)
     K_off = np.empty(m, dtype=np.int64)
     K_step = np.empty(m, dtype=np.int64)
+    res_off = np.zeros(m, dtype=np.int64)
     y0s = np.zeros((m, 3 * n))
     pps = np.empty((m, 4 * n + 1))
     pms = np.empty((m, 4 * n + 1))
@@ -405,16 +424,24 @@ def _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep):
     kis = np.zeros((m, n))
     nzs = np.zeros(m, dtype=np.int64)
     cvs = np.empty((m, len(Cond)))
+    samples = 0
     for row, i in enumerate(chunk):
         r = items[i]
         sc = r.scenario
         setup = sc.fingers[r.finger]
-        ref = _reference(r)
-        if id(ref) not in ref_rows:
-            ref_rows[id(ref)] = len(ref_list)
+        grid = grids[i]
+        if id(grid) not in grid_rows:
+            grid_rows[id(grid)] = len(chunk_grids)
+            chunk_grids.append(grid)
+        grid_of[row] = grid_rows[id(grid)]
+        ref = refs[i]
+        key = (id(ref), id(grid))
+        if key not in ref_rows:
+            ref_rows[key] = ref_used
             ref_list.append(reference_table(ref, grid.stage_times, n))
-        ref_idx[row] = ref_rows[id(ref)]
-        gk = _gain_key(r)
+            ref_used += len(grid.stage_times)
+        ref_off[row] = ref_rows[key]
+        gk = (*_gain_key(r), id(grid))
         if gk not in gain_rows:
             outer = compiled_outer_loop(r.controller, sc, r.finger, grid.stage_times)
             gain_rows[gk] = (offset, outer)
@@ -429,23 +456,32 @@ def _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep):
         pps[row] = plant_vector(r.plant, setup.finger, sc.gravity, conds[i], f"runs[{i}].plant")
         cvs[row] = condition_vector(conds[i], outer)
         same[row] = bool(np.array_equal(pps[row], pms[row]))
-    ref_tab = np.ascontiguousarray(np.stack(ref_list))
+        res_off[row] = samples
+        samples += len(grid.t_out)
+    ts_off = np.cumsum([0] + [len(g.ts) for g in chunk_grids]).astype(np.int64)
+    out_off = np.cumsum([0] + [len(g.t_out) for g in chunk_grids]).astype(np.int64)
+    ts_all = np.concatenate([g.ts for g in chunk_grids])
+    out_all = np.concatenate([g.out_steps for g in chunk_grids]).astype(np.int64)
+    tout_all = np.concatenate([g.t_out for g in chunk_grids])
+    ref_all = np.ascontiguousarray(np.concatenate(ref_list))
     K_tab = np.ascontiguousarray(np.concatenate(gain_list))
-    n_out = len(grid.t_out)
-    shape = (m, n_out, n) if keep else (1, 1, n)
+    shape = (samples, n) if keep else (1, n)
     q_all, dq_all, tau_all = (np.empty(shape) for _ in range(3))
     metrics_out = np.empty((m, len(METRIC_NAMES), n))
     fails = np.zeros((m, 4))
     module.run_batch(
-        ts=grid.ts,
-        out_steps=grid.out_steps,
-        t_out=grid.t_out,
+        ts_all=ts_all,
+        ts_off=ts_off,
+        out_all=out_all,
+        tout_all=tout_all,
+        out_off=out_off,
+        grid_of=grid_of,
         y0s=y0s,
         pps=pps,
         pms=pms,
         same=same,
-        ref_tab=ref_tab,
-        ref_idx=ref_idx,
+        ref_all=ref_all,
+        ref_off=ref_off,
         K_tab=K_tab,
         K_off=K_off,
         K_step=K_step,
@@ -458,6 +494,7 @@ def _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep):
         q_all=q_all,
         dq_all=dq_all,
         tau_all=tau_all,
+        res_off=res_off,
         metrics_out=metrics_out,
         fails=fails,
     )
@@ -469,6 +506,11 @@ def _run_chunk(items, conds, chunk, n, grid, module, zoh, max_torque, keep):
         traj = None
         if keep:
             r = items[i]
-            ref = ref_tab[ref_idx[row]]
-            traj = compiled_result(r.finger, r.controller, grid, ref, q_all[row], dq_all[row], tau_all[row], sampling)
+            grid = grids[i]
+            ref = ref_all[ref_off[row] : ref_off[row] + len(grid.stage_times)]
+            rows = slice(res_off[row], res_off[row] + len(grid.t_out))
+            traj = compiled_result(
+                r.finger, r.controller, grid, ref, q_all[rows].copy(), dq_all[rows].copy(), tau_all[rows].copy(),
+                sampling,
+            )  # fmt: skip
         yield i, True, "ok", (metrics_out[row], traj)

@@ -550,38 +550,46 @@ def metrics(t, e, tau, out):
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(
-    ts, out_steps, t_out, y0s, pps, pms, same, ref_tab, ref_idx, K_tab, K_off, K_step, kis, nzs, max_torque, zoh,
-    conds, keep, q_all, dq_all, tau_all, metrics_out, fails,
+    ts_all, ts_off, out_all, tout_all, out_off, grid_of, y0s, pps, pms, same, ref_all, ref_off, K_tab, K_off, K_step,
+    kis, nzs, max_torque, zoh, conds, keep, q_all, dq_all, tau_all, res_off, metrics_out, fails,
 ):  # fmt: skip
     """`run` for every row of the per-run arrays, in parallel over runs, with metrics into `metrics_out`.
 
-    With `keep`, trajectories go to q_all, dq_all, tau_all; otherwise to per-run buffers.
-    A failed run gets NaN metrics and its failure in fails[i]. ``R`` runs share the step grid.
+    Each run has its step grid, one of ``G`` distinct grids concatenated in `ts_all` (and their output steps
+    and times in `out_all`, `tout_all`); runs that share a grid share its rows. With `keep`, trajectories go
+    to q_all, dq_all, tau_all (the runs' output samples concatenated); otherwise to per-run buffers. A failed
+    run gets NaN metrics and its failure in fails[i].
 
     Parameters
     ----------
-    ts : ndarray, shape (N + 1,)
-        Step times [s], increasing.
-    out_steps : ndarray of int, shape (n_out,)
-        Indices into `ts` of the output samples, increasing, ending at N.
-    t_out : ndarray, shape (n_out,)
-        The output times ``ts[out_steps]`` [s], for the metrics.
+    ts_all : ndarray, shape (sum of N_g + 1,)
+        The distinct grids' step times [s], concatenated.
+    ts_off : ndarray of int, shape (G + 1,)
+        Grid ``g``'s steps are ``ts_all[ts_off[g]:ts_off[g + 1]]``.
+    out_all : ndarray of int, shape (sum of n_out_g,)
+        Each grid's output steps (indices into its own steps), concatenated.
+    tout_all : ndarray, shape (sum of n_out_g,)
+        Each grid's output times [s], for the metrics, concatenated like `out_all`.
+    out_off : ndarray of int, shape (G + 1,)
+        Grid ``g``'s output samples are ``[out_off[g], out_off[g + 1])`` of `out_all` and `tout_all`.
+    grid_of : ndarray of int, shape (R,)
+        The grid of each run.
     y0s : ndarray, shape (R, 3n)
         Initial state ``[q, dq, z]`` of each run [rad, rad/s, rad s].
     pps, pms : ndarray, shape (R, 4n + 1)
         Parameters of each run's plant and controller's model.
     same : ndarray of bool, shape (R,)
         Whether a run's plant and model parameters are equal.
-    ref_tab : ndarray, shape (n_ref, 2N + 1, 3, n)
-        The distinct reference tables (see `run`'s `ref`).
-    ref_idx : ndarray of int, shape (R,)
-        Row of `ref_tab` of each run.
+    ref_all : ndarray, shape (sum of stages, 3, n)
+        The distinct reference tables (see `run`'s `ref`), each on its grid's stage times, concatenated.
+    ref_off : ndarray of int, shape (R,)
+        Row of `ref_all` where each run's table starts (``2 N_g + 1`` rows).
     K_tab : ndarray, shape (n_K, n, 2n)
         The runs' gain tables, concatenated [1/s^2, 1/s].
     K_off : ndarray of int, shape (R,)
         Index in `K_tab` of each run's first gain.
     K_step : ndarray of int, shape (R,)
-        1 if a run's gains are one per stage time (2N + 1 rows from `K_off`), 0 if constant (one row).
+        1 if a run's gains are one per stage time (``2 N_g + 1`` rows from `K_off`), 0 if constant (one row).
     kis : ndarray, shape (R, n)
         Diagonal integral gain of each run [1/s^3].
     nzs : ndarray of int, shape (R,)
@@ -594,8 +602,11 @@ def run_batch(
         Each run's conditions vector (see `run`'s `cond`).
     keep : bool
         Whether the trajectories are kept in `q_all`, `dq_all`, `tau_all`.
-    q_all, dq_all, tau_all : ndarray, shape (R, n_out, n)
-        Outputs with `keep`: q [rad], dq [rad/s] and the applied torque [N m] of each run; unused otherwise.
+    q_all, dq_all, tau_all : ndarray, shape (sum of the runs' n_out, n)
+        Outputs with `keep`: q [rad], dq [rad/s] and the applied torque [N m] of the runs, one after the other;
+        unused otherwise.
+    res_off : ndarray of int, shape (R,)
+        Row of `q_all` (`dq_all`, `tau_all`) where each run's samples start.
     metrics_out : ndarray, shape (R, 7, n)
         Output: each run's metrics (see `metrics`).
     fails : ndarray, shape (R, 4)
@@ -603,23 +614,28 @@ def run_batch(
     """
     runs = y0s.shape[0]
     n = metrics_out.shape[2]
-    n_out = t_out.shape[0]
-    stages = ref_tab.shape[1]
     for r in prange(runs):
+        g = grid_of[r]
+        ts = ts_all[ts_off[g] : ts_off[g + 1]]
+        out_steps = out_all[out_off[g] : out_off[g + 1]]
+        t_out = tout_all[out_off[g] : out_off[g + 1]]
+        n_out = t_out.shape[0]
+        stages = 2 * ts.shape[0] - 1
+        ref = ref_all[ref_off[r] : ref_off[r] + stages]
         m = stages if K_step[r] else 1
         K = K_tab[K_off[r] : K_off[r] + m]
         if keep:
-            q_out = q_all[r]
-            dq_out = dq_all[r]
-            tau_out = tau_all[r]
+            q_out = q_all[res_off[r] : res_off[r] + n_out]
+            dq_out = dq_all[res_off[r] : res_off[r] + n_out]
+            tau_out = tau_all[res_off[r] : res_off[r] + n_out]
         else:
             q_out = np.empty((n_out, n))
             dq_out = np.empty((n_out, n))
             tau_out = np.empty((n_out, n))
         e_out = np.empty((n_out, n))
         code = run(
-            ts, out_steps, y0s[r], pps[r], pms[r], same[r], ref_tab[ref_idx[r]], K, K_step[r], kis[r], nzs[r],
-            max_torque, zoh, conds[r], q_out, dq_out, tau_out, e_out, fails[r],
+            ts, out_steps, y0s[r], pps[r], pms[r], same[r], ref, K, K_step[r], kis[r], nzs[r], max_torque, zoh,
+            conds[r], q_out, dq_out, tau_out, e_out, fails[r],
         )  # fmt: skip
         if code == 0:
             metrics(t_out, e_out, tau_out, metrics_out[r])

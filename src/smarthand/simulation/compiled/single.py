@@ -173,7 +173,14 @@ def compiled_result(
         success=True,
         message=f"RK4 reached tf in {N} steps of {grid.step:.6g} s",
         nfev=4 * N + 1,
-        info={"engine": "compiled", "integrator": "rk4", "step_s": grid.step, "steps": N, "sampling": sampling},
+        info={
+            "engine": "compiled",
+            "integrator": "rk4",
+            "step_s": grid.step,
+            "first_step_s": float(grid.ts[1] - grid.ts[0]),  # shorter on a grid graded over the transient
+            "steps": N,
+            "sampling": sampling,
+        },
     )
 
 
@@ -307,7 +314,7 @@ def prepare_run(
     ref = reference if reference is not None else scenario_reference(scenario, finger_name, ik=ik)
     rate = 0.0 if dt_initial is None else transient_rate(scenario, finger_name, controller_name, ref)
     grid = run_step_grid(
-        scenario.t0, scenario.tf, step=step, dt_out=d_out, conditions=cond, dt_initial=dt_initial, rate=rate
+        scenario.t0, scenario.tf, step=step, dt_out=d_out, conditions=cond, dt_initial=dt_initial, rate=rate, zoh=zoh
     )
     check_compiled_run(scenario, finger_name, controller_name, conditions=cond, grid=grid, zoh=zoh, reference=ref)
     outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
@@ -379,7 +386,10 @@ def simulate_compiled(
     plant_gravity : float, optional
         Gravity of a `Finger` plant [m/s^2]; default the scenario's.
     max_torque : float
-        A commanded torque of larger magnitude [N m] is treated as divergence.
+        A commanded torque of larger magnitude [N m] is treated as divergence: checked at every RK4 stage,
+        and, when the plant is the controller's model (no conditions, feedback linearization: the loop is
+        then integrated as exactly linearized, see `kernels.py`), at every step's start (a non-finite
+        torque still at every stage).
     conditions : Conditions, optional
         Realistic conditions (`smarthand.models.conditions`); default the scenario's. With
         sampled-data control the step is shortened to divide the control period; samples and
@@ -390,7 +400,10 @@ def simulate_compiled(
         paper's runs make nearly all of their RK4 error in the first 0.1 s, where the initial error
         excites the fast modes (the PID's at -99 1/s): ``dt=0.01, dt_initial=5e-4`` is within 1e-6 rad of
         the tight adaptive solution with ±10 % plant errors, at about a quarter of the steps of the
-        uniform 2.5 ms that the same accuracy needs. Default: a uniform grid.
+        uniform 2.5 ms that the same accuracy needs. The step is chosen per output interval, at its
+        start (a coarse ``dt_out`` keeps ``dt_initial`` over the whole first interval); a controller without
+        a linearized loop (rate 0) keeps ``dt_initial`` throughout. Not with ``sampling="zoh"`` or a control
+        rate. Default: a uniform grid.
 
     Returns
     -------
