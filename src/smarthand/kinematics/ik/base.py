@@ -24,6 +24,7 @@ __all__ = [
     "make_ik_solver",
     "make_result",
     "register_ik_method",
+    "judged",
     "target_seed",
 ]
 
@@ -120,10 +121,7 @@ def make_result(
     """
     err = np.linalg.norm(forward_kinematics(finger, q) - targets, axis=-1)
     inside = finger.within_limits(q)
-    ok = inside & (err <= tolerance)
-    n_bad = int(np.count_nonzero(~ok))
-    msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
-    msg = f"{msg}; {note}" if note else msg
+    ok, success, msg = judged(err, inside, tolerance, note)
     return IKResult(
         q=q,
         position_error=err,
@@ -131,9 +129,37 @@ def make_result(
         reachable=ok,
         tolerance=tolerance,
         method=method,
-        success=n_bad == 0,
+        success=success,
         message=msg,
     )
+
+
+def judged(
+    error: NDArray[np.float64], inside: NDArray[np.bool_], tolerance: float, note: str = ""
+) -> tuple[NDArray[np.bool_], bool, str]:
+    """Which solutions reach their targets, whether all do, and the one-line summary (planar and spatial IK).
+
+    Parameters
+    ----------
+    error : ndarray, shape (m,)
+        Distance of each solution's fingertip from its target [m].
+    inside : ndarray of bool, shape (m,)
+        Whether each solution is within the joint limits.
+    tolerance : float
+        Distance within which a target counts as reached [m].
+    note : str
+        If not empty, appended to the message.
+
+    Returns
+    -------
+    reachable : ndarray of bool, shape (m,)
+    success : bool
+    message : str
+    """
+    ok = inside & (error <= tolerance)
+    n_bad = int(np.count_nonzero(~ok))
+    msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
+    return ok, n_bad == 0, f"{msg}; {note}" if note else msg
 
 
 class IKSolver(Protocol):

@@ -23,7 +23,7 @@ from smarthand.kinematics.forward import coupled_jacobian, forward_kinematics
 from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, IKResult, make_result, register_ik_method
 from smarthand.models.finger import Finger
 
-__all__ = ["NewtonIK", "newton_solve"]
+__all__ = ["NewtonIK", "damped_newton", "newton_solve"]
 
 
 @lru_cache(maxsize=1)
@@ -69,23 +69,79 @@ def newton_solve(
         Independent coordinates [rad]; not checked against the targets or the limits.
     """
     S = finger.coupling_matrix
-    theta = np.array(theta0, dtype=float)
-    k = S.shape[1]
+
+    def residual_and_jacobian(th, active):
+        q = th @ S.T
+        return forward_kinematics(finger, q) - targets[active], coupled_jacobian(finger, q)
+
     # lengths in units of the reach, so the damping and the stopping rule do not depend on the finger's size
-    unit = 1.0 / finger.reach
+    return damped_newton(
+        residual_and_jacobian, theta0, unit=1.0 / finger.reach, max_iterations=max_iterations, damping=damping,
+        fixed=fixed,
+    )  # fmt: skip
+
+
+def damped_newton(
+    residual_and_jacobian,
+    theta0: NDArray[np.float64],
+    *,
+    unit: float,
+    max_iterations: int,
+    damping: float,
+    fixed: NDArray[np.bool_] | None = None,
+    max_step: float = np.inf,
+) -> NDArray[np.float64]:
+    r"""The damped least-squares Newton iteration of every finger, planar and spatial, on a batch of problems.
+
+    :math:`\Delta\theta = -(J^T J + \mu I)^{-1} J^T f` when there are no more unknowns than equations, else the
+    same step in its minimum-norm form :math:`-J^T (J J^T + \mu I)^{-1} f`; a problem stops when its largest
+    step is below 1e-15 rad, or after `max_iterations`.
+
+    Parameters
+    ----------
+    residual_and_jacobian : callable
+        ``(theta, active) -> (f, J)``: for the coordinates ``theta``, shape (a, k), of the problems still
+        iterating (``active``, a boolean mask over all of them), the residuals, shape (a, d) [m], and their
+        Jacobians, shape (a, d, k) [m/rad].
+    theta0 : ndarray, shape (m, k)
+        Starting coordinates [rad].
+    unit : float
+        Residuals and Jacobians are scaled by it (1 / the reach) so `damping` and the stop are size-free [1/m].
+    max_iterations : int
+        Largest number of steps.
+    damping : float
+        :math:`\mu`, dimensionless.
+    fixed : ndarray of bool, shape (m, k), optional
+        Coordinates held at their starting values.
+    max_step : float
+        A step whose largest component exceeds it is shortened to it [rad]; default no limit.
+
+    Returns
+    -------
+    theta : ndarray, shape (m, k)
+        [rad]; not checked against the targets or the limits.
+    """
+    theta = np.array(theta0, dtype=float)
+    k = theta.shape[1]
     active = np.ones(len(theta), dtype=bool)
     for _ in range(max_iterations):
         if not active.any():
             break
         th = theta[active]
-        q = th @ S.T
-        r = (forward_kinematics(finger, q) - targets[active]) * unit
-        Jt = coupled_jacobian(finger, q) * unit
+        r, J = residual_and_jacobian(th, active)
+        r = r * unit
+        J = J * unit
         if fixed is not None:
-            Jt = np.where(fixed[active][:, None, :], 0.0, Jt)
-        JT = np.swapaxes(Jt, -1, -2)
-        H = JT @ Jt + damping * np.eye(k)
-        step = -np.linalg.solve(H, (JT @ r[..., None]))[..., 0]
+            J = np.where(fixed[active][:, None, :], 0.0, J)
+        JT = np.swapaxes(J, -1, -2)
+        d = r.shape[-1]
+        if k <= d:
+            step = -np.linalg.solve(JT @ J + damping * np.eye(k), (JT @ r[..., None]))[..., 0]
+        else:
+            step = -(JT @ np.linalg.solve(J @ JT + damping * np.eye(d), r[..., None]))[..., 0]
+        if np.isfinite(max_step):
+            size = np.max(np.abs(step), axis=-1, keepdims=True)
+            step = step * np.minimum(1.0, max_step / np.maximum(size, 1e-300))
         theta[active] = th + step
         idx = np.flatnonzero(active)
         active[idx[np.max(np.abs(step), axis=-1) < 1e-15]] = False

@@ -22,7 +22,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._registry import Registry
 from smarthand._validation import SmarthandError, as_array
-from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE
+from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, judged
 from smarthand.kinematics.spatial import fingertip_position
 from smarthand.models.spatial import SpatialFinger
 
@@ -196,10 +196,7 @@ def make_spatial_result(
     q = theta @ finger.coupling_matrix.T
     err = np.linalg.norm(fingertip_position(finger, q) - targets, axis=-1)
     inside = finger.within_limits(q)
-    ok = inside & (err <= tolerance)
-    n_bad = int(np.count_nonzero(~ok))
-    msg = "all targets reached" if n_bad == 0 else f"{n_bad} of {len(ok)} targets not reached within the joint limits"
-    msg = f"{msg}; {note}" if note else msg
+    ok, success, msg = judged(err, inside, tolerance, note)
     return SpatialIKResult(
         q=q,
         theta=theta,
@@ -208,7 +205,7 @@ def make_spatial_result(
         reachable=ok,
         tolerance=float(tolerance),
         method=method,
-        success=n_bad == 0,
+        success=success,
         message=msg,
     )
 

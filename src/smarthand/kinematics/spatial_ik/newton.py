@@ -21,6 +21,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
+from smarthand.kinematics.ik.newton import damped_newton
 from smarthand.kinematics.spatial import coupled_fingertip_jacobian, fingertip_position
 from smarthand.kinematics.spatial_ik.base import (
     LIMIT_SLACK,
@@ -71,31 +72,16 @@ def spatial_newton_solve(
         Independent coordinates [rad]; not checked against the targets or the limits.
     """
     S = finger.coupling_matrix
-    k = S.shape[1]
-    theta = np.array(theta0, dtype=float)
-    unit = 1.0 / finger.reach
-    active = np.ones(len(theta), dtype=bool)
-    for _ in range(max_iterations):
-        if not active.any():
-            break
-        th = theta[active]
-        r = (fingertip_position(finger, th @ S.T) - targets[active]) * unit
-        J = coupled_fingertip_jacobian(finger, th) * unit
-        if fixed is not None:
-            J = np.where(fixed[active][:, None, :], 0.0, J)
-        JT = np.swapaxes(J, -1, -2)
-        if k <= 3:
-            step = -np.linalg.solve(JT @ J + damping * np.eye(k), JT @ r[..., None])[..., 0]
-        else:
-            step = -(JT @ np.linalg.solve(J @ JT + damping * np.eye(3), r[..., None]))[..., 0]
-        # a step longer than MAX_STEP is shortened to it: far from a solution (near a singular Jacobian) a full
-        # step throws the coordinates many turns away, where a coupled joint cannot be brought back
-        size = np.max(np.abs(step), axis=-1, keepdims=True)
-        step = step * np.minimum(1.0, MAX_STEP / np.maximum(size, 1e-300))
-        theta[active] = th + step
-        idx = np.flatnonzero(active)
-        active[idx[np.max(np.abs(step), axis=-1) < 1e-15]] = False
-    return theta
+
+    def residual_and_jacobian(th, active):
+        return fingertip_position(finger, th @ S.T) - targets[active], coupled_fingertip_jacobian(finger, th)
+
+    # a step longer than MAX_STEP is shortened to it: far from a solution (near a singular Jacobian) a full
+    # step throws the coordinates many turns away, where a coupled joint cannot be brought back
+    return damped_newton(
+        residual_and_jacobian, theta0, unit=1.0 / finger.reach, max_iterations=max_iterations, damping=damping,
+        fixed=fixed, max_step=MAX_STEP,
+    )  # fmt: skip
 
 
 @register_spatial_ik_method("newton")
