@@ -247,6 +247,7 @@ def bench_batch(quick: bool) -> list[Row]:
             simulate_batch(rs[:4], **grids[c][kind][0])
 
         def batch(kind=kind):
+            _fresh()  # each repeat builds its references and Riccati solutions, as a user's first call does
             return sum(len(simulate_batch(rs, **grids[c][kind][0])) for c, rs in runs.items())
 
         t, _ = median_time(batch, repeats=3 if quick else 5, warmup=1)
@@ -272,7 +273,8 @@ def bench_batch(quick: bool) -> list[Row]:
     )
     return [
         Row(
-            f"batch, {len(everything)} Monte Carlo runs (thumb + index, PID + LQR, +-10 % m, I), each within 1e-6 rad",
+            f"batch, {len(everything)} Monte Carlo runs (thumb + index, PID + LQR, +-10 % m, I), each within 1e-6 rad, "
+            "references and Riccati included (compiled code cached)",
             rates["graded"],
             "runs/s",
             ">= 1000 runs/s on 2 cores",
