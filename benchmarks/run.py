@@ -36,6 +36,7 @@ def main() -> int:
     args = parser.parse_args()
 
     import bench_engine
+    import bench_hand
     import bench_reproduce
     import bench_riccati
     import bench_study
@@ -54,6 +55,8 @@ def main() -> int:
     rows += bench_engine.run(args.quick)
     print("== what a user calls, end to end")
     rows += bench_user.run(args.quick)
+    print("== the spatial hand (issue 13)")
+    rows += bench_hand.run(args.quick)
     if not args.skip_reproduce:
         print("== smarthand reproduce")
         rows += bench_reproduce.run(args.quick)

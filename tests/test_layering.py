@@ -5,7 +5,7 @@ classes, absolute and relative, ``import a.b`` and ``from a import b``; only imp
 ``if TYPE_CHECKING:`` are skipped (they never run). The stages, in order::
 
     models(1) -> trajectory(2) -> kinematics(3) -> dynamics(4) -> control(5) -> simulation(6)
-    -> analysis(7) -> plotting(8) -> cli(9)
+    -> analysis(7) -> export(8) -> plotting(9) -> report(10) -> cli(11)
 
 Rank 0 (foundations) holds the private modules ``smarthand._*`` and the general-purpose subpackage
 ``smarthand.learning``: they import no stage. The package root and ``smarthand.__main__`` may import anything.
@@ -29,11 +29,14 @@ import smarthand
 SRC = Path(smarthand.__file__).resolve().parent
 
 #: The stages in the order the data flows through them (rank = position + 1).
-STAGES = ("models", "trajectory", "kinematics", "dynamics", "control", "simulation", "analysis", "plotting", "cli")
+STAGES = (
+    "models", "trajectory", "kinematics", "dynamics", "control", "simulation", "analysis", "export", "plotting",
+    "report", "cli",
+)  # fmt: skip
 #: Subpackages of rank 0 besides the private ``_*`` modules: general-purpose code that knows no stage.
 FOUNDATION_PACKAGES = ("learning",)
 #: Stages that may draw: the only ones allowed to import Matplotlib.
-DRAWING_STAGES = ("plotting", "cli")
+DRAWING_STAGES = ("plotting", "report", "cli")
 
 
 @dataclass(frozen=True)

@@ -229,7 +229,27 @@ def test_export_is_a_group_whose_help_is_plain_text(capsys):
     assert "urdf      write a hand preset as URDF" in pages["export"]
     urdf_page = " ".join(pages["export urdf"].split())
     assert "--preset {paper,five-finger,anatomical}" in urdf_page and "default" in urdf_page
-    assert "a scenario file cannot carry a hand yet" in urdf_page and "there is no --config" in urdf_page
+    assert "--config CONFIG" in urdf_page and "its [hand] table, or a planar scenario's fingers" in urdf_page
     with pytest.raises(SystemExit) as exit_:
         main(["export"])  # a group: the format is required
     assert exit_.value.code == 2
+
+
+def test_export_urdf_takes_the_hand_of_a_scenario_file(tmp_path):
+    # oracles: the hand preset turned as the file says; a planar scenario's fingers with the file's change
+    from smarthand.models.hand_presets import load_hand_preset
+    from smarthand.models.urdf import hand_from_urdf
+
+    config = tmp_path / "hand.toml"
+    config.write_text('[hand]\npreset = "five-finger"\norientation = "palm_down"\n')
+    out = tmp_path / "hand.urdf"
+    assert main(["export", "urdf", "--preset", "five-finger", "--config", str(config), "--out", str(out)]) == 0
+    record = json.loads((tmp_path / "hand.urdf.json").read_text())
+    assert record["orientation"] == [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]
+    assert hand_from_urdf(out.read_text(), "palm").fingers == load_hand_preset("five-finger").hand.fingers
+    planar = tmp_path / "planar.toml"
+    planar.write_text("[fingers.index]\nmasses = [0.05, 0.025, 0.017]\n")
+    out2 = tmp_path / "paper.urdf"
+    assert main(["export", "urdf", "--config", str(planar), "--out", str(out2)]) == 0
+    index = hand_from_urdf(out2.read_text(), "palm").finger("index")
+    assert index.links[0].mass == 0.05 and index.links[1].mass == 0.025

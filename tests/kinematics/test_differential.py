@@ -179,3 +179,46 @@ def test_joint_velocities_at_a_straight_finger_name_the_configuration():
         r"\(singular-value ratio .* < 1e-08\)",
     ):
         joint_velocities(paper_thumb(), [0.3, 0.0], [0.01, 0.0])
+
+
+# --- spatial fingers ------------------------------------------------------------------------------------------
+
+
+def test_spatial_joint_rates_reproduce_the_fingertip_rates():
+    # oracle: the Jacobian itself, J dq = v and J ddq + dJ dq = a, for rates in its range
+    from smarthand.kinematics.spatial import fingertip_jacobian, jacobian_dot_times_rate
+    from smarthand.models.hand_presets import load_hand_preset
+
+    rng = np.random.default_rng(5)
+    for preset in ("five-finger", "anatomical"):
+        for finger in load_hand_preset(preset).hand.fingers:
+            S = finger.coupling_matrix
+            theta = rng.uniform(0.2, 0.6, (9, S.shape[1]))
+            q = theta @ S.T
+            J = fingertip_jacobian(finger, q)
+            v = np.einsum("mij,mj->mi", J @ S, rng.normal(size=theta.shape))  # in the range, by construction
+            a = np.einsum("mij,mj->mi", J @ S, rng.normal(size=theta.shape))
+            dq = joint_velocities(finger, q, v)
+            np.testing.assert_allclose(np.einsum("mij,mj->mi", J, dq), v, atol=1e-12)
+            ddq = joint_accelerations(finger, q, dq, a)
+            lhs = np.einsum("mij,mj->mi", J, ddq) + jacobian_dot_times_rate(finger, q, dq)
+            np.testing.assert_allclose(lhs, a, atol=1e-11)
+
+
+def test_a_spatial_velocity_the_fingertip_cannot_have_is_refused():
+    from smarthand.models.hand_presets import load_hand_preset
+
+    middle = load_hand_preset("five-finger").hand.finger("middle")  # flexes in its own plane, z = 0
+    q = middle.coupling_matrix @ np.array([0.3, 0.5])
+    with pytest.raises(SmarthandError, match="points where the fingertip cannot move"):
+        joint_velocities(middle, q, [0.0, 0.0, 0.01])
+
+
+def test_a_redundant_spatial_chain_is_refused():
+    from tests.spatial_chains import random_finger
+
+    finger = random_finger(np.random.default_rng(0), 4)
+    with pytest.raises(
+        SmarthandError, match="4 independent coordinates; joint rates from fingertip rates need at most 3"
+    ):
+        joint_velocities(finger, np.zeros(4), np.zeros(3))

@@ -166,3 +166,24 @@ def test_wrong_shapes_are_refused_naming_the_argument():
         jacobian_dot_times_rate(f, [0.1, 0.2, 0.3], 1.0)
     with pytest.raises(SmarthandError, match=r"`theta` must have shape \(\.\.\., 2\) for finger 'index', got \(3,\)"):
         coupled_fingertip_jacobian(f, [0.1, 0.2, 0.3])
+
+
+def test_hand_link_points_end_at_the_fingertip_and_keep_each_links_length():
+    # oracles: hand_fingertip_position (the last point) and the chain's own offsets (rigid links)
+    from smarthand.kinematics.spatial import hand_fingertip_position, hand_link_points, link_frames
+    from smarthand.models.hand_presets import load_hand_preset
+
+    hand = load_hand_preset("anatomical").hand
+    rng = np.random.default_rng(3)
+    for finger in hand.fingers:
+        q = rng.uniform(-0.5, 0.5, (7, finger.n_joints))
+        points = hand_link_points(hand, finger.name, q)
+        assert points.shape == (7, finger.n_joints + 1, 3)
+        np.testing.assert_allclose(points[:, -1], hand_fingertip_position(hand, finger.name, q), atol=1e-15)
+        frames = link_frames(finger, q)
+        local = np.concatenate([frames.positions, frames.tip[:, None]], axis=1)
+        np.testing.assert_allclose(
+            np.linalg.norm(np.diff(points, axis=1), axis=-1),
+            np.linalg.norm(np.diff(local, axis=1), axis=-1),
+            atol=1e-15,
+        )

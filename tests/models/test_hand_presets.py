@@ -160,7 +160,8 @@ def test_anatomical_has_20_joints_and_couples_every_dip_to_its_pip():
     assert hand.finger_names == ORDER
     assert [f.n_joints for f in hand.fingers] == [4] * 5
     assert sum(f.n_joints for f in hand.fingers) == 20
-    assert hand.finger("thumb").coupling_matrix.tolist() == np.eye(4).tolist()
+    # the thumb's IP follows its MCP (6/7, Hume et al.'s functional ratio 18/21): a 3D target fixes the posture
+    assert hand.finger("thumb").coupling_matrix.tolist() == [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 6 / 7]]
     for name in LONG_FINGERS:
         f = hand.finger(name)
         assert f.coupling_matrix.tolist() == [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 0, 2 / 3]]
@@ -402,8 +403,8 @@ def _edit(name: str, path: str, value):
         (
             "anatomical",
             "fingers/index/coupling",
-            [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 1, 1]],
-            r"^fingers\.index\.closed_deg: joint 4 \(index_dip\) at 121 deg is outside its limits \[-10, 90\] deg",
+            [[1, 0, 0], [0, 1, 0], [0, 0, 1], [0, 1, 1.2]],
+            r"^fingers\.index\.closed_deg: joint 4 \(index_dip\) at 99 deg is outside its limits \[-10, 90\] deg",
         ),
         (
             "anatomical",

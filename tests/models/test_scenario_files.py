@@ -109,7 +109,7 @@ def test_default_gravity_and_integrator_settings(paper):
 
 def test_the_default_text_is_the_mapping_every_scenario_is_merged_over():
     assert tomllib.loads(default_scenario_text()) == _default_mapping()
-    assert preset_mapping("paper") == {} and PRESETS == ("paper", "realistic")
+    assert preset_mapping("paper") == {} and PRESETS == ("paper", "realistic", "five-finger", "anatomical")
 
 
 def test_realistic_preset_sets_noise_limits_and_sampling():
@@ -129,7 +129,8 @@ def test_user_file_merges_over_preset(tmp_path):
 
 
 def test_unknown_preset_is_refused():
-    with pytest.raises(ScenarioError, match=r"preset: must be one of \['paper', 'realistic'\], got 'real'"):
+    expected = r"preset: must be one of \['paper', 'realistic', 'five-finger', 'anatomical'\], got 'real'"
+    with pytest.raises(ScenarioError, match=expected):
         load_scenario(None, preset="real")
 
 

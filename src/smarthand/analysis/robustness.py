@@ -41,10 +41,12 @@ from smarthand.analysis.tables import Table, metric_columns
 from smarthand.analysis.tuning import tune_scenario
 from smarthand.control.controllers import compiled_controllers
 from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.dynamics.spatial_codegen import scaled_spatial_parameters
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.models.scenario_validation import MAX_ABS_TIME
+from smarthand.models.spatial import SpatialFinger
 from smarthand.simulation import BatchRun, SimulationResult, simulate_compiled
 from smarthand.simulation.grid import control_step
 from smarthand.simulation.preparation import closed_loop_errors
@@ -325,12 +327,12 @@ def time_scaled(scenario: Scenario, duration: float) -> Scenario:
 
 
 def perturbed_plants(
-    finger: Finger,
+    finger: Finger | SpatialFinger,
     n: int,
     spread: Mapping[str, float],
     *,
     distribution: str = "uniform",
-    gravity: float,
+    gravity: float | NDArray[np.float64],
     rng: np.random.Generator | int | None = None,
 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     r"""Draw `n` plants around `finger`: each link's parameters times independent random factors.
@@ -343,7 +345,7 @@ def perturbed_plants(
 
     Parameters
     ----------
-    finger : Finger
+    finger : Finger or SpatialFinger
         The nominal model.
     n : int
         Plants, >= 1.
@@ -351,15 +353,18 @@ def perturbed_plants(
         Per parameter of `PLANT_PARAMETERS` to perturb: the half-width (``"uniform"``, in [0, 1)) or
         :math:`\sigma` (``"lognormal"``, >= 0). A parameter given with 0 is still drawn (its factors are 1).
     distribution : {"uniform", "lognormal"}
-    gravity : float
-        Gravitational acceleration of the plants [m/s^2], the vector's last entry.
+    gravity : float or array_like of shape (3,)
+        Gravity of the plants: along -y of a planar finger's plane [m/s^2] (the vector's last entry), or in a
+        spatial finger's base frame.
     rng : numpy.random.Generator or int or None
         Normalised with `numpy.random.default_rng` (a Generator is used, and advanced, as it is).
 
     Returns
     -------
-    plants : ndarray, shape (n, 4 n_links + 1)
-        Plant parameter vectors (`smarthand.dynamics.codegen.dynamics_parameters`: L, m, I, r, g).
+    plants : ndarray, shape (n, 4 n_links + 1) or (n, 28 n_links + 3)
+        Plant parameter vectors (`smarthand.dynamics.codegen.dynamics_parameters`: L, m, I, r, g; for a spatial
+        finger `smarthand.dynamics.spatial_codegen.scaled_spatial_parameters`, whose centres of mass are not
+        clipped: a chain's links have no end).
     factors : ndarray, shape (n, 4, n_links)
         The factors, by plant, parameter (order `PLANT_PARAMETERS`) and link.
     """
@@ -386,9 +391,12 @@ def perturbed_plants(
         f[:, drawn, :] = 1.0 + rng.uniform(-1.0, 1.0, size=(n, len(drawn), k)) * width
     else:
         f[:, drawn, :] = np.exp(width * rng.standard_normal((n, len(drawn), k)))
+    if isinstance(finger, SpatialFinger):
+        return scaled_spatial_parameters(finger, gravity, f), f
     with np.errstate(divide="ignore"):  # a centre of mass at the joint (com = 0) is never clipped
         f[:, 3, :] = np.minimum(f[:, 3, :], f[:, 0, :] * np.array(finger.lengths) / np.array(finger.com))
-    p = np.tile(dynamics_parameters(finger, g=gravity), (n, 1))
+    g = -float(np.asarray(gravity, dtype=float)[1]) if np.ndim(gravity) else gravity
+    p = np.tile(dynamics_parameters(finger, g=g), (n, 1))
     p[:, : 4 * k] *= f.reshape(n, 4 * k)
     return p, f
 
@@ -487,7 +495,8 @@ def robustness_study(
     factors: dict[str, NDArray] = {}
     for name in fingers:
         finger = scenario.fingers[name].finger
-        plants[name], factors[name] = perturbed_plants(finger, n, spread, gravity=scenario.gravity, rng=rng)
+        gravity = scenario.gravity_vector(name)
+        plants[name], factors[name] = perturbed_plants(finger, n, spread, gravity=gravity, rng=rng)
     conds = [_seeded(scenario.conditions, s) for s in seeds]
     gains: dict = {}
     if "pid_ga" in controllers:
@@ -617,5 +626,6 @@ def perturbed_runs(
         raise SmarthandError(f"`finger` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
     finger = scenario.fingers[finger_name].finger
     spread = {"mass": float(rel_std), "inertia": float(rel_std)}
-    P, _ = perturbed_plants(finger, count, spread, distribution="lognormal", gravity=scenario.gravity, rng=rng)
+    gravity = scenario.gravity_vector(finger_name)
+    P, _ = perturbed_plants(finger, count, spread, distribution="lognormal", gravity=gravity, rng=rng)
     return [BatchRun(scenario, finger_name, controller_name, plant=row) for row in P]

@@ -78,10 +78,12 @@ def check_ik(scenario: Scenario, fingers: Sequence[str], method: str | None) -> 
     if method is None or method == "anfis":
         return
     from smarthand.kinematics.ik.base import make_ik_solver
+    from smarthand.kinematics.spatial_ik import make_spatial_ik_solver
 
     for name in fingers:
+        setup = scenario.fingers[name]
         try:
-            make_ik_solver(method, scenario.fingers[name].finger)
+            (make_spatial_ik_solver if setup.spatial else make_ik_solver)(method, setup.finger)
         except SmarthandError as exc:
             raise SmarthandError(f"--ik {method} cannot solve finger {name!r}: {exc}") from None
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 
+from smarthand._validation import SmarthandError
 from smarthand.cli.arguments import check_finger, scenario_from_args
 
 __all__ = ["cmd_equations"]
@@ -26,7 +27,13 @@ def cmd_equations(args: argparse.Namespace) -> int:
 
     scenario = scenario_from_args(args)
     check_finger(scenario, args.finger)
-    f = scenario.fingers[args.finger].finger
+    setup = scenario.fingers[args.finger]
+    if setup.spatial:
+        raise SmarthandError(
+            f"--finger {args.finger!r} of --preset {args.preset} is a spatial chain: its dynamics are computed by "
+            "recursive algorithms (CRBA, RNEA), not derived symbolically; the equations are printed for planar fingers"
+        )
+    f = setup.finger
     print(format_equations(f.n_joints, fmt=args.format, finger_name=args.finger))
     c = "%" if args.format == "latex" else ""
     print(

@@ -43,17 +43,23 @@ def _add_engine_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--dt", type=float, default=1e-3, help="RK4 step of the compiled engine [s] (default 0.001)")
 
 
-def _add_study_arguments(p: argparse.ArgumentParser) -> None:
-    from smarthand.cli.output import TABLE_FORMATS
+def _add_preset_argument(p: argparse.ArgumentParser) -> None:
     from smarthand.models.scenario_files import PRESETS
 
-    p.add_argument("--config", help="scenario TOML file merged over the preset (see 'smarthand config show')")
     p.add_argument(
         "--preset",
         choices=list(PRESETS),
         default="paper",
-        help="scenario preset under --config: paper (ideal, default) or realistic (noise, 0.015 N m limit, 1 kHz)",
+        help="scenario preset under --config: paper (ideal, default), realistic (noise, 0.015 N m limit, 1 kHz), "
+        "five-finger (14 joints) or anatomical (20 joints) hand",
     )
+
+
+def _add_study_arguments(p: argparse.ArgumentParser) -> None:
+    from smarthand.cli.output import TABLE_FORMATS
+
+    p.add_argument("--config", help="scenario TOML file merged over the preset (see 'smarthand config show')")
+    _add_preset_argument(p)
     p.add_argument("--fingers", help="comma-separated fingers (default: all)")
     p.add_argument("--out", required=True, help="output directory")
     p.add_argument("--format", choices=list(TABLE_FORMATS), default="csv", help="results table format (default csv)")
@@ -110,19 +116,23 @@ def _add_study_parsers(sub) -> None:
 
 def _add_export_parsers(sub) -> None:
     from smarthand.cli.arguments import in_cli_language
-    from smarthand.cli.export import cmd_export_urdf
+    from smarthand.cli.export import add_export_c_parser, cmd_export_urdf
     from smarthand.models.hand_presets import HAND_PRESETS
 
-    p = _command(sub, "export", help="write a hand for other tools: urdf (links, joints, limits, couplings)")
+    p = _command(
+        sub,
+        "export",
+        help="write a hand for other tools: urdf (links, joints, limits, couplings); c (a controller as C99)",
+    )
     esub = p.add_subparsers(dest="export_command", required=True, metavar="FORMAT")
 
     u = _command(
         esub, "urdf", help="write a hand preset as URDF: links with inertials, revolute joints, mimic couplings"
     )
     u.epilog = (
-        "The hand comes from a hand preset: a scenario file cannot carry a hand yet (its [hand] table is "
-        "future work), so there is no --config. Beside the URDF, OUT.json records the palm link, the hand's "
-        "orientation and gravity (not part of URDF) and what produced the file."
+        "The hand comes from a hand preset, or from --config merged over the scenario preset of that name "
+        "(its [hand] table, or a planar scenario's fingers). Beside the URDF, OUT.json records the palm link, "
+        "the hand's orientation and gravity (not part of URDF) and what produced the file."
     )
     u.add_argument(
         "--preset",
@@ -131,9 +141,11 @@ def _add_export_parsers(sub) -> None:
         help="hand preset: paper (the paper's thumb and index, 5 joints, default), five-finger (14 joints), "
         "anatomical (20 joints)",
     )
+    u.add_argument("--config", help="scenario TOML file merged over the scenario preset of --preset")
     u.add_argument("--out", required=True, help="URDF file to write (and OUT.json, its record)")
     u.add_argument("--force", action="store_true", help="replace the output file if it exists")
     u.set_defaults(func=in_cli_language(cmd_export_urdf))
+    add_export_c_parser(esub, _command)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -148,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     from smarthand.cli.equations import cmd_equations
     from smarthand.cli.ik import cmd_ik
     from smarthand.cli.ik_benchmark import cmd_ik_benchmark
+    from smarthand.cli.report import cmd_report
     from smarthand.cli.reproduce import cmd_reproduce
     from smarthand.cli.simulate import cmd_simulate
     from smarthand.cli.train_anfis import cmd_train_anfis
@@ -160,7 +173,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "reproduce", help="run the paper's study: figures 4-10, metrics, CSV time series")
     p.add_argument("--out", default="smarthand-out", help="output directory (default: ./smarthand-out)")
-    p.add_argument("--config", help="scenario TOML file merged over the default (see 'smarthand config show')")
+    p.add_argument("--config", help="scenario TOML file merged over the preset (see 'smarthand config show')")
+    _add_preset_argument(p)
     p.add_argument(
         "--ik",
         choices=sorted(IK_METHODS),
@@ -171,7 +185,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=in_cli_language(cmd_reproduce))
 
     p = _command(sub, "simulate", help="simulate one finger under one controller and write a CSV")
-    p.add_argument("--finger", required=True, help="finger name (thumb, index)")
+    p.add_argument("--finger", required=True, help="finger name (thumb, index; a hand's: also middle, ring, little)")
     p.add_argument(
         "--controller",
         required=True,
@@ -179,7 +193,8 @@ def build_parser() -> argparse.ArgumentParser:
         help="the paper's pid and lqr (finite-time); lqr_inf (algebraic Riccati), pd (computed torque), "
         "pid_torque (no model), pid_ga (PID gains tuned by a genetic algorithm first)",
     )
-    p.add_argument("--config", help="scenario TOML file")
+    p.add_argument("--config", help="scenario TOML file merged over the preset")
+    _add_preset_argument(p)
     p.add_argument("--dt-out", type=float, help="output sampling [s] (default: simulation.dt_out = 0.01)")
     p.add_argument("--ik", choices=sorted(IK_METHODS), help="inverse kinematics of the desired motion")
     p.add_argument("--out", required=True, help="CSV file to write")
@@ -190,7 +205,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = _command(sub, "equations", help="print the Lagrangian equations of motion M, C, G")
     p.add_argument("--finger", required=True, help="finger name (thumb, index)")
     p.add_argument("--format", choices=["text", "latex"], default="text", help="text (default) or LaTeX")
-    p.add_argument("--config", help="scenario TOML file")
+    p.add_argument("--config", help="scenario TOML file merged over the preset")
+    _add_preset_argument(p)
     p.set_defaults(func=in_cli_language(cmd_equations))
 
     p = _command(sub, "ik", help="inverse kinematics of fingertip targets read from a CSV (x,y in metres)")
@@ -226,8 +242,15 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = _command(sub, "config", help="scenario files")
     csub = p.add_subparsers(dest="config_command", required=True, metavar="ACTION")
-    c = _command(csub, "show", help="print the default scenario (the paper's Table 1) as TOML")
+    c = _command(csub, "show", help="print the default scenario (the paper's Table 1), or a preset's, as TOML")
+    _add_preset_argument(c)
     c.set_defaults(func=in_cli_language(cmd_config_show))
+
+    p = _command(sub, "report", help="rebuild the interactive HTML report of an output directory, without simulating")
+    p.add_argument("directory", metavar="DIR", help="output directory of 'smarthand reproduce' or 'smarthand study'")
+    p.add_argument("--out", help="HTML file to write (default: DIR/report.html)")
+    p.add_argument("--force", action="store_true", help="replace the output file if it exists")
+    p.set_defaults(func=in_cli_language(cmd_report, directory="DIR"))
 
     _add_study_parsers(sub)
     _add_export_parsers(sub)

@@ -14,6 +14,7 @@ from smarthand._cache import CACHE_PREFIX, cache_dir
 from smarthand.analysis.study import StudyResult, lqr_warnings, run_study
 from smarthand.cli.arguments import check_ik, scenario_from_args
 from smarthand.cli.output import atomic_directory, atomic_file, csv_text, json_text, provenance
+from smarthand.cli.report import write_report
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.metrics import METRIC_NAMES
 
@@ -110,6 +111,59 @@ def compiled_code_cached() -> bool:
     return False
 
 
+def _paper_figures(scenario: Scenario, study: StudyResult) -> dict:
+    """Figure 4 (the workspaces) and one figure per run (figures 5-8 for the paper's)."""
+    from smarthand.plotting.figures import plot_tracking, plot_workspace  # Matplotlib only for the figures
+
+    models = {name: s.finger for name, s in scenario.fingers.items()}
+    paths = {name: np.array([s.path.start, s.path.end]) for name, s in scenario.fingers.items()}
+    figs = {
+        "fig4_workspace.png": plot_workspace(
+            models, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
+        )
+    }
+    for key, res in study.runs.items():
+        ctrl, finger = key.split("/")
+        fname = FIGURES.get(key, f"fig_{_file_stem(key)}.png")
+        figs[fname] = plot_tracking(res, title=f"{_LABELS.get(ctrl, ctrl)}, {finger}")
+    return figs
+
+
+def _hand_figures(scenario: Scenario, study: StudyResult) -> dict:
+    """Per controller one figure with a row per finger (``fig_<controller>_hand.png``); the hand in 3D."""
+    from smarthand.kinematics.spatial import hand_link_points
+    from smarthand.plotting.hand import plot_hand_3d, plot_hand_tracking
+
+    hand = scenario.hand
+    by_controller: dict[str, dict] = {}
+    for key, res in study.runs.items():
+        ctrl, finger = key.split("/")
+        by_controller.setdefault(ctrl, {})[finger] = res
+    joints = sum(f.n_joints for f in hand.fingers)
+    figs = {
+        f"fig_{_file_stem(ctrl)}_hand.png": plot_hand_tracking(
+            runs, title=f"{_LABELS.get(ctrl, ctrl)} on the {hand.name} hand ({joints} joints)"
+        )
+        for ctrl, runs in by_controller.items()
+    }
+    ctrl = "lqr" if "lqr" in by_controller else next(iter(by_controller))
+    runs = by_controller[ctrl]
+    initial = {f: hand_link_points(hand, f, scenario.fingers[f].initial_q) for f in runs}
+    final = {f: hand_link_points(hand, f, r.q[-1]) for f, r in runs.items()}
+    paths = {f: hand_link_points(hand, f, r.q)[:, -1] for f, r in runs.items()}
+    mounts = np.array([m.xyz for m in hand.mounts])
+    centre = mounts.mean(axis=0)
+    palm = mounts[np.argsort(np.arctan2(*(mounts - centre)[:, 1::-1].T))]  # the mounts in turn around their centre
+    figs["fig_hand_3d.png"] = plot_hand_3d(
+        initial,
+        final,
+        paths,
+        palm=palm,
+        title=f"The {hand.name} hand, {_LABELS.get(ctrl, ctrl)}: initial and final postures",
+    )
+    return figs
+
+
 def cmd_reproduce(args: argparse.Namespace) -> int:
     """Run the paper's study and write its figures, metrics and runs into ``--out``, whole or not at all.
 
@@ -124,9 +178,6 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         The exit code, 0.
     """
     scenario = scenario_from_args(args)
-    # import here: Matplotlib is only needed for the figures
-    from smarthand.plotting.figures import plot_tracking, plot_workspace
-
     out = Path(args.out)
     fingers = list(scenario.fingers)
     check_ik(scenario, fingers, args.ik)
@@ -160,17 +211,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         (tmp / "runs").mkdir()
         for key, res in study.runs.items():
             atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
-        models = {name: s.finger for name, s in scenario.fingers.items()}
-        paths = {name: np.array([s.path.start, s.path.end]) for name, s in scenario.fingers.items()}
-        figs = {
-            "fig4_workspace.png": plot_workspace(
-                models, object_center=scenario.object_center, object_side=scenario.object_side, paths=paths
-            )
-        }
-        for key, res in study.runs.items():
-            ctrl, finger = key.split("/")
-            fname = FIGURES.get(key, f"fig_{_file_stem(key)}.png")
-            figs[fname] = plot_tracking(res, title=f"{_LABELS.get(ctrl, ctrl)}, {finger}")
+        figs = _hand_figures(scenario, study) if scenario.hand is not None else _paper_figures(scenario, study)
         for fname, fig in figs.items():
             fig.savefig(tmp / fname, dpi=120)
         payload = {
@@ -181,11 +222,12 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         }
         atomic_file(tmp / "metrics.json", json_text(payload))
         atomic_file(tmp / "metrics.md", _metrics_markdown(study, scenario))
+        write_report(tmp, name=out.name)
     print()
     print(metrics_table(study))
     print()
     if "pid" in scenario.compare:
         pid = study.checks["pid_closed_form"]
         print(f"PID closed form: predicted overshoot {pid['overshoot_pct']:.4f} % per joint")
-    print(f"wrote {out}/: " + ", ".join(sorted(figs)) + ", metrics.json, metrics.md, runs/*.csv")
+    print(f"wrote {out}/: " + ", ".join(sorted(figs)) + ", metrics.json, metrics.md, report.html, runs/*.csv")
     return 0

@@ -27,6 +27,7 @@ from smarthand.cli.output import (
     table_markdown,
     write_table,
 )
+from smarthand.cli.report import write_report
 from smarthand.models.scenario import Scenario, ScenarioError
 
 __all__ = ["cmd_study_robustness", "cmd_study_sweep"]
@@ -209,9 +210,10 @@ def cmd_study_robustness(args: argparse.Namespace) -> int:
             **provenance(scenario, args),
         }
         atomic_file(tmp / "study.json", json_text(record))
+        write_report(tmp, name=out.name)
     print(table_markdown(summary))
     print(f"{res.n_simulations} runs in {res.elapsed_s:.1f} s")
-    print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, " + ", ".join(figures))
+    print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, report.html, " + ", ".join(figures))
     return 1 if _report_failures(res.table, res.n_simulations, "runs") else 0
 
 
@@ -332,7 +334,8 @@ def cmd_study_sweep(args: argparse.Namespace) -> int:
         atomic_file(tmp / "summary.md", table_markdown(summary))
         record = {"elapsed_s": res.elapsed_s, "cost_grids": res.cost, **provenance(scenario, args)}
         atomic_file(tmp / "study.json", json_text(record))
+        write_report(tmp, name=out.name)
     print(table_markdown(summary))
     heatmaps = ", ".join(f"heatmap_{f}.png" for f in fingers)
-    print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, {heatmaps}")
+    print(f"wrote {out}/: {table_path.name}, summary.csv, summary.md, study.json, report.html, {heatmaps}")
     return 1 if _report_failures(res.table, total, "points") else 0

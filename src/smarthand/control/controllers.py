@@ -162,6 +162,11 @@ def _finger(scenario: Scenario, finger_name: str):
     return scenario.fingers[finger_name].finger
 
 
+def _gravity(scenario: Scenario, finger_name: str) -> tuple[float, float, float]:
+    # the model's gravity in the finger's base frame; (0, -g, 0) for a planar finger
+    return tuple(float(v) for v in scenario.gravity_vector(finger_name))
+
+
 def _riccati(scenario: Scenario, finger_name: str, solver: str):
     ric = lqr_riccati(scenario, finger_name, solver=solver)
     if not ric.success:
@@ -174,7 +179,7 @@ def _pid_law(name: str, gains) -> Build:
     def build(scenario: Scenario, finger_name: str) -> Controller:
         f = _finger(scenario, finger_name)
         g = gains(scenario, finger_name)
-        return FeedbackLinearized(name, f, PIDOuterLoop(g.kp, g.ki, g.kd, f.n_joints), scenario.gravity)
+        return FeedbackLinearized(name, f, PIDOuterLoop(g.kp, g.ki, g.kd, f.n_joints), _gravity(scenario, finger_name))
 
     return build
 
@@ -191,7 +196,10 @@ def _pid_lowered(gains, *, feedback_linearized: bool = True) -> Lower:
 def _gain_law(name: str, gain) -> Build:
     def build(scenario: Scenario, finger_name: str) -> Controller:
         return FeedbackLinearized(
-            name, _finger(scenario, finger_name), GainOuterLoop(gain(scenario, finger_name)), scenario.gravity
+            name,
+            _finger(scenario, finger_name),
+            GainOuterLoop(gain(scenario, finger_name)),
+            _gravity(scenario, finger_name),
         )
 
     return build
@@ -213,7 +221,7 @@ def _pid_torque(scenario: Scenario, finger_name: str) -> Controller:
 
 def _lqr(scenario: Scenario, finger_name: str) -> Controller:
     ric = _riccati(scenario, finger_name, "dop853")
-    return FeedbackLinearized("lqr", _finger(scenario, finger_name), LQROuterLoop(ric), scenario.gravity)
+    return FeedbackLinearized("lqr", _finger(scenario, finger_name), LQROuterLoop(ric), _gravity(scenario, finger_name))
 
 
 def _lqr_lowered(scenario: Scenario, finger_name: str, times) -> CompiledOuterLoop:

@@ -21,6 +21,7 @@ from numpy.typing import NDArray
 from smarthand.control.linearization import computed_torque
 from smarthand.control.riccati import RiccatiSolution
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import SpatialFinger
 
 __all__ = [
     "CompiledOuterLoop",
@@ -252,12 +253,22 @@ class GainOuterLoop:
 
 @dataclass(frozen=True)
 class FeedbackLinearized:
-    """Computed torque around an outer loop: :math:`\\tau = M(q)(\\ddot q_d - u) + N(q, \\dot q)` (eq. 32)."""
+    """Computed torque around an outer loop: :math:`\\tau = M(q)(\\ddot q_d - u) + N(q, \\dot q)` (eq. 32).
+
+    Attributes
+    ----------
+    name : str
+    finger : Finger or SpatialFinger
+        The controller's model.
+    outer : OuterLoop
+    g : float or tuple of float, shape (3,)
+        The model's gravity: along -y of a planar finger's plane [m/s^2], or the vector in the finger's base frame.
+    """
 
     name: str
-    finger: Finger
+    finger: Finger | SpatialFinger
     outer: OuterLoop
-    g: float
+    g: float | tuple[float, float, float]
 
     @property
     def n_internal(self) -> int:

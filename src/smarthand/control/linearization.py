@@ -15,7 +15,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from smarthand.dynamics.numeric import mass_matrix_and_bias
+from smarthand.dynamics.finger_dynamics import finger_mass_matrix_and_bias
 from smarthand.models.finger import Finger
 
 __all__ = ["error_dynamics", "computed_torque"]
@@ -61,8 +61,10 @@ def computed_torque(
         Desired joint accelerations [rad/s^2].
     u : ndarray, shape (n,)
         Outer-loop input, the commanded error acceleration [rad/s^2].
-    g : float
-        Gravity the controller's model assumes [m/s^2].
+    g : float or array_like of shape (3,)
+        Gravity the controller's model assumes: its magnitude along -y of a planar finger's plane [m/s^2], or
+        the vector in the finger's base frame (`smarthand.models.Scenario.gravity_vector`).
     """
-    M, N = mass_matrix_and_bias(finger, q, dq, g=g)
+    gravity = (0.0, -float(g), 0.0) if np.ndim(g) == 0 else g
+    M, N = finger_mass_matrix_and_bias(finger, q, dq, gravity=gravity)
     return M @ (ddq_d - u) + N

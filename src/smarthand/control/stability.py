@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
-from smarthand.dynamics.numeric import mass_matrix
+from smarthand.dynamics.finger_dynamics import finger_mass_matrix
 from smarthand.models.scenario import Scenario
 
 __all__ = ["LinearizedLoop", "linearized_loop"]
@@ -228,7 +228,7 @@ def linearized_loop(
         qs = np.atleast_2d(np.asarray(setup.initial_q if configurations is None else configurations, dtype=float))
         loops = []
         for q in qs:
-            M = mass_matrix(setup.finger, q)
+            M = finger_mass_matrix(setup.finger, q)
             loop = LinearizedLoop(
                 name, finger_name, np.linalg.solve(M, K[:1]), np.linalg.solve(M, K_I), outer.n_internal
             )

@@ -11,6 +11,7 @@ from smarthand.kinematics.spatial import (
     fingertip_jacobian,
     fingertip_position,
     hand_fingertip_position,
+    hand_link_points,
     jacobian_dot_times_rate,
     link_frames,
 )
@@ -49,6 +50,7 @@ __all__ = [
     "fingertip_position",
     "forward_kinematics",
     "hand_fingertip_position",
+    "hand_link_points",
     "inverse_kinematics",
     "jacobian",
     "jacobian_dot",

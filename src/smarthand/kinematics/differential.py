@@ -4,6 +4,11 @@ For a coupled finger, :math:`q = S\theta` and the square map is
 :math:`J_\theta = J S`: :math:`\dot\theta = J_\theta^{-1} v` and
 :math:`\ddot\theta = J_\theta^{-1}(a - \dot J_\theta \dot\theta)`, then
 :math:`\dot q = S\dot\theta`, :math:`\ddot q = S\ddot\theta`.
+
+A spatial finger's :math:`J_\theta` is 3 x k with k <= 3 independent coordinates: for k = 3 it is square; for
+k < 3 (a finger flexing in its own plane) the fingertip moves on a surface or curve and its velocity must lie
+in the range of :math:`J_\theta`, which the least-squares solution then reproduces exactly (checked to a
+relative 1e-8). More than three independent coordinates are redundant for a fingertip position and refused.
 """
 
 from __future__ import annotations
@@ -13,7 +18,9 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError
 from smarthand.kinematics.forward import coupled_jacobian, jacobian_dot
+from smarthand.kinematics.spatial import fingertip_jacobian, jacobian_dot_times_rate
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import SpatialFinger
 
 __all__ = ["joint_velocities", "joint_accelerations", "SingularConfigurationError"]
 
@@ -54,17 +61,54 @@ def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], nam
     return np.stack([d * r0 - b * r1, a * r1 - c * r0], axis=-1) / det[..., None]  # Cramer's rule
 
 
-def joint_velocities(finger: Finger, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+def _solve_spatial(finger: SpatialFinger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str):
+    S = finger.coupling_matrix
+    if S.shape[1] > 3:
+        raise SmarthandError(
+            f"finger {finger.name!r} has {S.shape[1]} independent coordinates; joint rates from fingertip rates "
+            "need at most 3 (a fingertip position does not fix a redundant chain: add a coupling)"
+        )
+    if rhs.shape != q.shape[:-1] + (3,):
+        raise SmarthandError(f"`{name}` must have shape {q.shape[:-1] + (3,)} to match `q`, got {rhs.shape}")
+    Jt = fingertip_jacobian(finger, q) @ S
+    sv = np.linalg.svd(Jt, compute_uv=False)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ratio = np.where(sv[..., 0] > 0.0, sv[..., -1] / sv[..., 0], 0.0)
+    if np.any(ratio < MIN_CONDITION_RATIO):
+        bad = np.unravel_index(np.argmin(ratio), ratio.shape) if ratio.ndim else ()
+        raise SingularConfigurationError(
+            f"the Jacobian of finger {finger.name!r} is singular at q = {np.round(q[bad], 6).tolist()} rad "
+            f"(singular-value ratio {ratio[bad]:.2e} < {MIN_CONDITION_RATIO:.0e}); "
+            "the fingertip velocity does not determine the joint rates there"
+        )
+    if S.shape[1] == 3:
+        x = np.linalg.solve(Jt, rhs[..., None])[..., 0]
+    else:  # least squares through the thin QR: R x = Q^T rhs
+        Qf, Rf = np.linalg.qr(Jt)
+        x = np.linalg.solve(Rf, np.einsum("...ji,...j->...i", Qf, rhs)[..., None])[..., 0]
+    miss = np.linalg.norm(np.einsum("...ij,...j->...i", Jt, x) - rhs, axis=-1)
+    scale = np.linalg.norm(rhs, axis=-1)
+    if np.any(miss > 1e-8 * scale + 1e-15):
+        worst = np.unravel_index(np.argmax(miss - 1e-8 * scale), miss.shape) if miss.ndim else ()
+        raise SmarthandError(
+            f"`{name}` of finger {finger.name!r} at q = {np.round(q[worst], 6).tolist()} rad points where the "
+            f"fingertip cannot move (off the range of its Jacobian by {miss[worst]:.3g})"
+        )
+    return x
+
+
+def joint_velocities(finger: Finger | SpatialFinger, q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
     """Joint rates that give fingertip velocity `v` at `q` (eq. 14).
 
     Parameters
     ----------
-    finger : Finger
-        With exactly two independent coordinates (``n_independent == 2``), so that :math:`J S` is square.
+    finger : Finger or SpatialFinger
+        A planar finger with exactly two independent coordinates (``n_independent == 2``), so that :math:`J S`
+        is square; a spatial one with at most three (see the module docstring).
     q : array_like, shape (..., n)
         Joint angles [rad].
-    v : array_like, shape (..., 2)
-        Fingertip velocity [m/s].
+    v : array_like, shape (..., d)
+        Fingertip velocity [m/s], ``d = 2`` (planar) or 3 (spatial).
 
     Returns
     -------
@@ -72,21 +116,24 @@ def joint_velocities(finger: Finger, q: ArrayLike, v: ArrayLike) -> NDArray[np.f
         [rad/s], consistent with the coupling.
     """
     q = np.asarray(q, dtype=float)
-    dtheta = _solve(finger, q, np.asarray(v, dtype=float), "v")
+    solve = _solve_spatial if isinstance(finger, SpatialFinger) else _solve
+    dtheta = solve(finger, q, np.asarray(v, dtype=float), "v")
     return dtheta @ finger.coupling_matrix.T
 
 
-def joint_accelerations(finger: Finger, q: ArrayLike, dq: ArrayLike, a: ArrayLike) -> NDArray[np.float64]:
+def joint_accelerations(
+    finger: Finger | SpatialFinger, q: ArrayLike, dq: ArrayLike, a: ArrayLike
+) -> NDArray[np.float64]:
     """Joint accelerations that give fingertip acceleration `a` (eq. 15).
 
     Parameters
     ----------
-    finger : Finger
-        With exactly two independent coordinates (``n_independent == 2``), so that :math:`J S` is square.
+    finger : Finger or SpatialFinger
+        As for `joint_velocities`.
     q, dq : array_like, shape (..., n)
         Joint angles [rad] and rates [rad/s].
-    a : array_like, shape (..., 2)
-        Fingertip acceleration [m/s^2].
+    a : array_like, shape (..., d)
+        Fingertip acceleration [m/s^2], ``d = 2`` (planar) or 3 (spatial).
 
     Returns
     -------
@@ -95,9 +142,10 @@ def joint_accelerations(finger: Finger, q: ArrayLike, dq: ArrayLike, a: ArrayLik
     """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
-    dJq = (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
+    spatial = isinstance(finger, SpatialFinger)
+    dJq = jacobian_dot_times_rate(finger, q, dq) if spatial else (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
     a = np.asarray(a, dtype=float)
     if a.shape != dJq.shape:
         raise SmarthandError(f"`a` must have shape {dJq.shape} to match `q`, got {a.shape}")
-    ddtheta = _solve(finger, q, a - dJq, "a")
+    ddtheta = (_solve_spatial if spatial else _solve)(finger, q, a - dJq, "a")
     return ddtheta @ finger.coupling_matrix.T

@@ -25,7 +25,9 @@ from smarthand._hermite import compiled_hermite
 from smarthand._validation import SmarthandError
 from smarthand.kinematics.differential import joint_accelerations, joint_velocities
 from smarthand.kinematics.ik.base import IKResult, IKSolver, concatenate_results, make_ik_solver
+from smarthand.kinematics.spatial_ik import make_spatial_ik_solver
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import SpatialFinger
 from smarthand.trajectory.cubic import CubicTrajectory
 
 __all__ = ["JointReference", "PathOutsideWorkspaceError", "joint_reference", "solve_path"]
@@ -58,7 +60,7 @@ class JointReference:
         Joint rates [rad/s] and accelerations [rad/s^2] at the nodes (eqs. 14-15).
     """
 
-    finger: Finger
+    finger: Finger | SpatialFinger
     path: CubicTrajectory
     solver: IKSolver
     t_nodes: NDArray[np.float64]
@@ -111,17 +113,23 @@ class JointReference:
 
 
 def joint_reference(
-    finger: Finger, path: CubicTrajectory, *, method: str = "newton", grid: int = 401, solver: IKSolver | None = None
+    finger: Finger | SpatialFinger,
+    path: CubicTrajectory,
+    *,
+    method: str = "newton",
+    grid: int = 401,
+    solver: IKSolver | None = None,
 ) -> JointReference:
     """Build the desired joint trajectory of `finger` along `path`.
 
     Parameters
     ----------
-    finger : Finger
+    finger : Finger or SpatialFinger
     path : CubicTrajectory
-        Fingertip trajectory, eqs. 1-7.
+        Fingertip trajectory, eqs. 1-7 (2D in a planar finger's plane, 3D in a spatial finger's base frame).
     method : str
-        Registered inverse-kinematics method (ignored if `solver` is given).
+        Registered inverse-kinematics method (ignored if `solver` is given): of `IK_METHODS` for a planar
+        finger, of `smarthand.kinematics.spatial_ik.SPATIAL_IK_METHODS` for a spatial one.
     grid : int
         Number of continuation points over ``[t0, tf]``.
     solver : IKSolver, optional
@@ -134,7 +142,12 @@ def joint_reference(
     """
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
         raise SmarthandError(f"`grid` must be an integer >= 2 (nodes over [t0, tf]), got {grid!r}")
-    solver = make_ik_solver(method, finger) if solver is None else solver
+    if solver is None:
+        solver = (
+            make_spatial_ik_solver(method, finger)
+            if isinstance(finger, SpatialFinger)
+            else make_ik_solver(method, finger)
+        )
     t = np.linspace(path.t0, path.tf, grid)
     p, v, a = path.evaluate(t)
     r = solve_path(solver, p)

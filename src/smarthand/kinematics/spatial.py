@@ -35,6 +35,7 @@ __all__ = [
     "fingertip_jacobian",
     "fingertip_position",
     "hand_fingertip_position",
+    "hand_link_points",
     "jacobian_dot_times_rate",
     "link_frames",
 ]
@@ -242,3 +243,25 @@ def hand_fingertip_position(hand: Hand, finger_name: str, q: ArrayLike) -> NDArr
     """
     mount = hand.mount(finger_name)
     return fingertip_position(hand.finger(finger_name), q) @ mount.rotation.T + np.asarray(mount.xyz)
+
+
+def hand_link_points(hand: Hand, finger_name: str, q: ArrayLike) -> NDArray[np.float64]:
+    """The points that draw one finger of `hand` as a chain, in the hand frame: each joint's origin, then the tip.
+
+    Parameters
+    ----------
+    hand : Hand
+    finger_name : str
+        A finger of the hand (an unknown one is refused, listing the hand's fingers).
+    q : array_like, shape (..., n)
+        That finger's joint angles [rad].
+
+    Returns
+    -------
+    points : ndarray, shape (..., n + 1, 3)
+        [m].
+    """
+    mount = hand.mount(finger_name)
+    frames = link_frames(hand.finger(finger_name), q)
+    points = np.concatenate([frames.positions, frames.tip[..., None, :]], axis=-2)
+    return points @ mount.rotation.T + np.asarray(mount.xyz)

@@ -466,11 +466,11 @@ class ANFISRegressor:
         Membership function of each input used by each rule.
     x_offset_, x_scale_ : ndarray, shape (d,)
         Input scaling ``u = (x - x_offset_) / x_scale_``.
-    train_error_ : ndarray, shape (n_iter_,)
+    train_error_ : ndarray, shape (``n_iter_``,)
         Training RMSE after the least-squares pass of each epoch.
-    check_error_ : ndarray, shape (n_iter_,)
+    check_error_ : ndarray, shape (``n_iter_``,)
         Checking RMSE of each epoch (NaN without checking data).
-    step_size_ : ndarray, shape (n_iter_,)
+    step_size_ : ndarray, shape (``n_iter_``,)
         Step size used after each epoch.
     best_epoch_ : int
         Epoch (index into the histories) whose parameters were kept: the lowest

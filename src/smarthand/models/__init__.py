@@ -11,7 +11,12 @@ from smarthand.models.scenario import (
     Scenario,
     ScenarioError,
 )
-from smarthand.models.scenario_files import default_scenario, default_scenario_text, load_scenario
+from smarthand.models.scenario_files import (
+    default_scenario,
+    default_scenario_text,
+    load_scenario,
+    scenario_from_mapping,
+)
 from smarthand.models.scenario_validation import scenario_from_dict
 from smarthand.models.spatial import Hand, Mount, Palm, SpatialFinger, SpatialJoint, SpatialLink, spatial_from_planar
 from smarthand.models.urdf import finger_from_urdf, finger_to_urdf, hand_from_urdf, hand_to_urdf
@@ -44,5 +49,6 @@ __all__ = [
     "paper_index",
     "paper_thumb",
     "scenario_from_dict",
+    "scenario_from_mapping",
     "spatial_from_planar",
 ]

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field, fields, replace
 from smarthand._limits import MAX_RATE  # highest control rate accepted [Hz]
 from smarthand._validation import SmarthandError
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import SpatialFinger
 
 __all__ = ["Actuator", "Conditions", "Disturbance", "ModelError", "Sampling", "SensorNoise", "plant_finger"]
 
@@ -215,23 +216,39 @@ class Conditions:
         return self == Conditions()
 
 
-def plant_finger(finger: Finger, error: ModelError) -> Finger:
+def plant_finger(finger: Finger | SpatialFinger, error: ModelError) -> Finger | SpatialFinger:
     """The plant of a controller model `finger` under `error`: every mass, inertia, length, com x (1 + error).
+
+    For a `SpatialFinger`, "length" is each link's extent: the origins of joints 2..n and the tip (the first
+    joint's origin places the chain on its base and is kept, like a planar finger's ``base``); "com" is
+    each link's centre of mass, and "inertia" each inertia tensor about it.
 
     Parameters
     ----------
-    finger : Finger
+    finger : Finger or SpatialFinger
     error : ModelError
 
     Returns
     -------
-    Finger
-        Same name, limits, base and coupling.
+    Finger or SpatialFinger
+        Same name, limits, base, axes and coupling.
     """
 
     def scaled(values, e):
         return tuple(v * (1.0 + e) for v in values)
 
+    if isinstance(finger, SpatialFinger):
+        joints = finger.joints[:1] + tuple(replace(j, xyz=scaled(j.xyz, error.length)) for j in finger.joints[1:])
+        links = tuple(
+            replace(
+                lk,
+                mass=lk.mass * (1.0 + error.mass),
+                com=scaled(lk.com, error.com),
+                inertia=tuple(scaled(row, error.inertia) for row in lk.inertia),
+            )
+            for lk in finger.links
+        )
+        return replace(finger, joints=joints, links=links, tip=scaled(finger.tip, error.length))
     return replace(
         finger,
         masses=scaled(finger.masses, error.mass),

@@ -43,7 +43,7 @@ from numpy.typing import NDArray
 from smarthand._validation import SmarthandError
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import PIDGains, ScenarioError
-from smarthand.models.scenario_files import default_scenario
+from smarthand.models.scenario_validation import scenario_from_dict
 from smarthand.models.spatial import (
     ORIENTATIONS,
     PLANAR_AXIAL_FRACTION,
@@ -224,6 +224,10 @@ class HandPreset:
 # --- the paper's postures --------------------------------------------------------------------------------------
 
 
+def _paper_scenario():
+    return scenario_from_dict({})  # the paper's scenario (`smarthand.models.default_scenario`)
+
+
 def _paper_posture(finger: Finger, point: Sequence[float]) -> NDArray[np.float64]:
     r"""The independent coordinates :math:`\theta` that put the planar `finger`'s tip at `point`.
 
@@ -274,7 +278,7 @@ def _paper_posture(finger: Finger, point: Sequence[float]) -> NDArray[np.float64
 
 
 def _paper_preset() -> HandPreset:
-    sc = default_scenario()
+    sc = _paper_scenario()
     fingers, presets = [], []
     for name, setup in sc.fingers.items():
         planar = setup.finger
@@ -523,7 +527,7 @@ def _lqr(spec: Mapping[str, Any], key: str, context: _Context) -> tuple[Rows, Ro
     """The finger's LQR weights, whether Q may be indefinite, and the key of their [lqr] table (None: the paper's)."""
     ref = _get(spec, "lqr", key)
     if isinstance(ref, str) and ref.startswith("paper."):
-        sc = default_scenario()
+        sc = _paper_scenario()
         finger = ref.removeprefix("paper.")
         if finger not in sc.lqr:
             _fail(f"{key}.lqr", f"the paper has LQR weights for {sorted(sc.lqr)}, got {ref!r}")
@@ -568,7 +572,7 @@ def _finger(name: str, spec: Mapping[str, Any], context: _Context) -> tuple[Spat
         for clash in ("open_deg", "closed_deg"):
             if clash in spec:
                 _fail(f"{key}.{clash}", '`path = "paper"` gives the open and closed postures; leave this out')
-        sc = default_scenario()
+        sc = _paper_scenario()
         if path != "paper" or planar is None or name not in sc.fingers:
             _fail(f"{key}.path", f'must be "paper" on a planar chain named as a paper finger {sorted(sc.fingers)}')
         try:
@@ -600,7 +604,7 @@ def _context(data: Mapping[str, Any]) -> _Context:
     coefficients = _table(_get(data, "anthropometry", ""), "anthropometry")
     for label, value in coefficients.items():
         _number(value, f'anthropometry."{label}"', positive=True)
-    sc = default_scenario()
+    sc = _paper_scenario()
     reference = {}
     table = _table(_get(data, "reference", ""), "reference")
     for finger, labels in table.items():

@@ -21,6 +21,7 @@ from smarthand._validation import SmarthandError
 from smarthand.models._frozen import FrozenMap, array_key, freeze, read_only_array
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import Hand, SpatialFinger
 
 __all__ = [
     "ScenarioError",
@@ -58,27 +59,51 @@ class PathSpec:
 
     Attributes
     ----------
-    start, end : tuple of float, shape (2,)
-        Fingertip positions at ``t0`` and ``tf`` [m].
-    start_velocity, end_velocity : tuple of float, shape (2,)
+    start, end : tuple of float, shape (d,)
+        Fingertip positions at ``t0`` and ``tf`` [m]: ``d = 2`` in a planar finger's plane, ``d = 3`` in a
+        spatial finger's base frame.
+    start_velocity, end_velocity : tuple of float, shape (d,)
         Fingertip velocities at ``t0`` and ``tf`` [m/s].
     """
 
-    start: tuple[float, float]
-    end: tuple[float, float]
-    start_velocity: tuple[float, float] = (0.0, 0.0)
-    end_velocity: tuple[float, float] = (0.0, 0.0)
+    start: tuple[float, ...]
+    end: tuple[float, ...]
+    start_velocity: tuple[float, ...] = (0.0, 0.0)
+    end_velocity: tuple[float, ...] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)
 class FingerSetup:
-    """A finger with its desired motion, initial state and inverse-kinematics method."""
+    """A finger with its desired motion, initial state and inverse-kinematics method.
 
-    finger: Finger
+    Attributes
+    ----------
+    finger : Finger or SpatialFinger
+        A planar finger (the paper's), or a spatial chain of a hand.
+    path : PathSpec
+        In the finger's plane (2D) or base frame (3D).
+    initial_q, initial_dq : tuple of float, shape (n,)
+        Initial joint angles [rad] and rates [rad/s].
+    ik : str
+        Inverse-kinematics method: a name of `smarthand.kinematics.IK_METHODS` for a planar finger, of
+        `smarthand.kinematics.spatial_ik.SPATIAL_IK_METHODS` for a spatial one.
+    gravity_direction : tuple of float, shape (3,)
+        Unit vector of gravity in the finger's base frame; the scenario's ``gravity`` is its magnitude.
+        ``(0, -1, 0)``, the paper's -y of the finger plane, for a planar finger (whose dynamics take the
+        magnitude only).
+    """
+
+    finger: Finger | SpatialFinger
     path: PathSpec
     initial_q: tuple[float, ...]
     initial_dq: tuple[float, ...]
     ik: str
+    gravity_direction: tuple[float, float, float] = (0.0, -1.0, 0.0)
+
+    @property
+    def spatial(self) -> bool:
+        """Whether the finger is a spatial chain (`SpatialFinger`)."""
+        return isinstance(self.finger, SpatialFinger)
 
 
 @dataclass(frozen=True)
@@ -171,7 +196,8 @@ class Scenario:
     dt_out : float
         Sampling of written time series [s].
     gravity : float
-        Gravitational acceleration along -y [m/s^2].
+        Gravitational acceleration [m/s^2]: along -y of a planar finger's plane, along each spatial
+        finger's ``gravity_direction`` (see `gravity_vector`).
     rtol, atol : float
         Tolerances of the adaptive reference integrator.
     fingers : mapping of str to FingerSetup
@@ -209,6 +235,9 @@ class Scenario:
     tuned_pid : mapping of str to PIDGains
         Gains of the GA-tuned PID, by finger name; empty until a tuning fills it
         (``dataclasses.replace(scenario, tuned_pid=...)``). Not read from a file.
+    hand : Hand or None
+        The hand whose fingers these are (a scenario with a ``[hand]`` table: `fingers` are its spatial
+        chains, in its order), for drawing and export; None for the paper's planar fingers.
 
     Raises
     ------
@@ -243,6 +272,7 @@ class Scenario:
     conditions: Conditions
     raw: dict[str, Any] = field(compare=False)
     tuned_pid: Mapping[str, PIDGains] = FrozenMap()
+    hand: Hand | None = None
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -258,3 +288,13 @@ class Scenario:
                 )
             if not isinstance(gains, PIDGains):
                 raise ScenarioError([f"tuned_pid.{name}: must be a PIDGains, got {gains!r}"])
+
+    def gravity_vector(self, finger_name: str) -> NDArray[np.float64]:
+        """Gravity in the base frame of finger `finger_name`, ``gravity * gravity_direction``, shape (3,) [m/s^2].
+
+        Parameters
+        ----------
+        finger_name : str
+            A finger of the scenario.
+        """
+        return self.gravity * np.array(self.fingers[finger_name].gravity_direction)

@@ -1,12 +1,14 @@
 """Scenario files: the packaged presets, reading a TOML file, and merging it over a preset.
 
 A preset (`PRESETS`) is a mapping merged over the paper's scenario; a user's file is merged over the
-preset (`load_scenario`); the result is built and checked by
-`smarthand.models.scenario_validation.scenario_from_dict`.
+preset (`load_scenario`); the result is built and checked by `scenario_from_mapping`, which reads a
+``[hand]`` table (a hand preset, optionally its geometry from a URDF file, an orientation) and passes the hand
+to `smarthand.models.scenario_validation.scenario_from_dict`.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import stat
 import tomllib
@@ -15,14 +17,29 @@ from pathlib import Path
 from typing import Any
 
 from smarthand import _limits
+from smarthand._validation import SmarthandError
+from smarthand.models.hand_presets import HAND_PRESETS, HandPreset, load_hand_preset
 from smarthand.models.scenario import Scenario, ScenarioError
 from smarthand.models.scenario_validation import scenario_from_dict
+from smarthand.models.spatial import ORIENTATIONS
 
-__all__ = ["PRESETS", "default_scenario", "default_scenario_text", "load_scenario", "preset_mapping"]
+__all__ = [
+    "PRESETS",
+    "default_scenario",
+    "default_scenario_text",
+    "load_scenario",
+    "preset_mapping",
+    "preset_text",
+    "scenario_from_mapping",
+]
 
 
-#: Packaged scenario presets: the paper's (the default), and the paper's on a realistic hand.
-PRESETS = ("paper", "realistic")
+#: Packaged scenario presets: the paper's (the default), the paper's on a realistic hand, and the motions of
+#: the five-finger and anatomical hands (`smarthand.models.hand_presets`).
+PRESETS = ("paper", "realistic", "five-finger", "anatomical")
+
+#: The packaged file (``data/<file>.toml``) of each preset but the paper's.
+_PRESET_FILES = {"realistic": "realistic", "five-finger": "scenario_five_finger", "anatomical": "scenario_anatomical"}
 
 
 def _packaged_text(name: str) -> str:
@@ -34,16 +51,29 @@ def default_scenario_text() -> str:
     return _packaged_text("paper")
 
 
+def preset_text(name: str) -> str:
+    """The packaged TOML file of preset `name` (but ``"paper"``, whose file is `default_scenario_text`), with comments.
+
+    Parameters
+    ----------
+    name : {"realistic", "five-finger", "anatomical"}
+    """
+    if name not in _PRESET_FILES:
+        raise ScenarioError([f"preset: must be one of {sorted(_PRESET_FILES)}, got {name!r}"])
+    return _packaged_text(_PRESET_FILES[name])
+
+
 def preset_mapping(name: str) -> dict[str, Any]:
     """The mapping a preset merges over the paper's scenario (``{}`` for ``"paper"``).
 
     ``"realistic"`` (``data/realistic.toml``) keeps the paper's fingers and motion and sets
     realistic conditions: encoder noise, a 0.015 N m torque limit, a rate limit, and control sampled at 1 kHz
-    with a 1 ms delay.
+    with a 1 ms delay. ``"five-finger"`` and ``"anatomical"`` (``data/scenario_*.toml``) put the paper's study
+    on those hands: a ``[hand]`` table and each finger's motion.
 
     Parameters
     ----------
-    name : {"paper", "realistic"}
+    name : {"paper", "realistic", "five-finger", "anatomical"}
         One of `PRESETS`.
 
     Raises
@@ -55,7 +85,7 @@ def preset_mapping(name: str) -> dict[str, Any]:
         raise ScenarioError([f"preset: must be one of {list(PRESETS)}, got {name!r}"])
     if name == "paper":
         return {}
-    return tomllib.loads(_packaged_text(name))
+    return tomllib.loads(preset_text(name))
 
 
 def _overlay(base: dict, top: dict) -> dict:
@@ -84,6 +114,76 @@ def _read_bounded(path: Path) -> bytes:
     return data
 
 
+def _hand(table: Any, directory: Path | None) -> HandPreset:
+    """The hand preset of a ``[hand]`` table, with its geometry from ``urdf`` and its ``orientation`` if given."""
+    if not isinstance(table, dict):
+        raise ScenarioError([f"hand: must be a table, got {table!r}"])
+    allowed = ("preset", "urdf", "palm", "orientation")
+    unknown = sorted(set(table) - set(allowed))
+    if unknown:
+        raise ScenarioError([f"hand.{unknown[0]}: unknown key; expected one of {list(allowed)}"])
+    name = table.get("preset")
+    if name not in HAND_PRESETS:
+        raise ScenarioError([f"hand.preset: must be one of {list(HAND_PRESETS)}, got {name!r}"])
+    preset = load_hand_preset(name)
+    hand = preset.hand
+    urdf, palm, orientation = table.get("urdf", ""), table.get("palm", hand.palm.name), table.get("orientation", "")
+    for key, value in (("urdf", urdf), ("palm", palm), ("orientation", orientation)):
+        if not isinstance(value, str):
+            raise ScenarioError([f"hand.{key}: must be a string, got {value!r}"])
+    if orientation and orientation not in ORIENTATIONS:
+        raise ScenarioError([f"hand.orientation: must be one of {sorted(ORIENTATIONS)} or '', got {orientation!r}"])
+    try:
+        if urdf:
+            from smarthand.models.urdf import hand_from_urdf
+
+            file = Path(urdf) if directory is None or Path(urdf).is_absolute() else directory / urdf
+            try:
+                text = _read_bounded(file).decode("utf-8")
+            except (OSError, UnicodeDecodeError) as exc:
+                raise ScenarioError([f"hand.urdf: cannot read {urdf!r}: {getattr(exc, 'strerror', exc)}"]) from None
+            hand = hand_from_urdf(text, palm, orientation=hand.orientation, g=hand.g)
+        elif palm != hand.palm.name:
+            raise ScenarioError(
+                [f"hand.palm: names the palm link of hand.urdf; preset {name!r} has {hand.palm.name!r}"]
+            )
+        if orientation:
+            hand = dataclasses.replace(hand, orientation=orientation)
+        return HandPreset(preset.name, hand, preset.fingers)
+    except ScenarioError:
+        raise
+    except SmarthandError as exc:
+        raise ScenarioError([f"hand.{'urdf' if urdf else 'orientation'}: {exc}"]) from None
+
+
+def scenario_from_mapping(data: dict[str, Any], *, directory: str | Path | None = None) -> Scenario:
+    """Build a validated `Scenario` from a mapping merged over the paper's, with its hand if it has a ``[hand]``.
+
+    A ``[hand]`` table names a hand preset (``preset``, one of `smarthand.models.hand_presets.HAND_PRESETS`); its
+    fingers, their limits and LQR weights are the preset's. ``urdf`` (a file, relative to `directory`) replaces
+    the geometry and inertia by the URDF's hand rooted at the link ``palm``, which must have the preset's fingers
+    and joints; ``orientation`` (a name of `smarthand.models.spatial.ORIENTATIONS`) turns the hand in the world.
+    Each finger's ``trajectory`` (3D, in the finger's base frame) and ``controllers.pid_torque`` gains must be
+    given (the packaged presets do).
+
+    Parameters
+    ----------
+    data : dict
+        A (partial) scenario mapping, as read from TOML.
+    directory : path, optional
+        Where a relative ``hand.urdf`` is found (the scenario file's directory); default the working directory.
+
+    Raises
+    ------
+    ScenarioError
+        Naming every invalid key.
+    """
+    if isinstance(data, dict) and "hand" in data:
+        hand = _hand(data["hand"], None if directory is None else Path(directory))
+        return scenario_from_dict(data, hand=hand)
+    return scenario_from_dict(data)
+
+
 def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> Scenario:
     """Read a TOML scenario file and merge it over a preset (default: the paper's scenario).
 
@@ -91,7 +191,7 @@ def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> S
     ----------
     path : str or Path, optional
         The file; None: the preset alone.
-    preset : {"paper", "realistic"}
+    preset : {"paper", "realistic", "five-finger", "anatomical"}
         See `preset_mapping`.
 
     Raises
@@ -107,7 +207,7 @@ def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> S
     """
     data = preset_mapping(preset)
     if path is None:
-        return scenario_from_dict(data)
+        return scenario_from_mapping(data)
     path = Path(path)
     try:
         text = _read_bounded(path).decode("utf-8")
@@ -121,7 +221,7 @@ def load_scenario(path: str | Path | None = None, *, preset: str = "paper") -> S
         user = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ScenarioError([f"scenario file {str(path)!r} is not valid TOML: {exc}"]) from None
-    return scenario_from_dict(_overlay(data, user))
+    return scenario_from_mapping(_overlay(data, user), directory=path.parent)
 
 
 def default_scenario() -> Scenario:

@@ -18,7 +18,7 @@ import math
 import tomllib
 from functools import lru_cache
 from importlib import resources
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -46,6 +46,9 @@ from smarthand.models.scenario import (
     Scenario,
     ScenarioError,
 )
+
+if TYPE_CHECKING:
+    from smarthand.models.hand_presets import HandPreset
 
 __all__ = ["ATOL_RANGE", "MAX_ABS_TIME", "MAX_SAMPLES", "RTOL_RANGE", "SCHEMA_VERSION", "scenario_from_dict"]
 
@@ -221,6 +224,18 @@ def _times(ck: _Checker, sim: dict[str, Any]) -> tuple[float, ...]:
     return t0, tf, dt_out, gravity, rtol, atol
 
 
+def _motion(ck: _Checker, where: str, f: dict[str, Any], n: int, d: int) -> tuple:
+    """A finger table's initial state, IK method and `d`-dimensional fingertip path (n joints)."""
+    q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
+    dq0 = ck.vector(f["initial_dq"], f"{where}.initial_dq", n)
+    ik = f["ik"]
+    if not isinstance(ik, str):
+        ck.fail(f"{where}.ik", f"must be the name of an inverse-kinematics method, got {_short(ik)}")
+    tr = f["trajectory"]
+    keys = ("start", "end", "start_velocity", "end_velocity")
+    return q0, dq0, ik, PathSpec(*(ck.vector(tr[k], f"{where}.trajectory.{k}", d) for k in keys))
+
+
 def _finger(ck: _Checker, name: str, f: dict[str, Any]) -> tuple[int, FingerSetup | None]:
     """Check one finger's table; return its number of joints (0 if unknown) and its setup if valid."""
     where = f"fingers.{name}"
@@ -260,14 +275,7 @@ def _finger(ck: _Checker, name: str, f: dict[str, Any]) -> tuple[int, FingerSetu
         c_raw = f["coupling"]
         k = len(c_raw[0]) if isinstance(c_raw, list) and c_raw and isinstance(c_raw[0], list) else 0
         coupling = tuple(map(tuple, ck.matrix(c_raw, f"{where}.coupling", (n, max(k, 1)))))
-    q0 = ck.vector(f["initial_q"], f"{where}.initial_q", n)
-    dq0 = ck.vector(f["initial_dq"], f"{where}.initial_dq", n)
-    ik = f["ik"]
-    if not isinstance(ik, str):
-        ck.fail(f"{where}.ik", f"must be the name of an inverse-kinematics method, got {_short(ik)}")
-    tr = f["trajectory"]
-    keys = ("start", "end", "start_velocity", "end_velocity")
-    path = PathSpec(*(ck.vector(tr[k], f"{where}.trajectory.{k}", 2) for k in keys))
+    q0, dq0, ik, path = _motion(ck, where, f, n, 2)
     if len(ck.errors) > n_errors:
         return n, None
     try:
@@ -285,6 +293,47 @@ def _finger(ck: _Checker, name: str, f: dict[str, Any]) -> tuple[int, FingerSetu
         ck.fail(where, str(exc))
         return n, None
     return n, FingerSetup(finger=finger, path=path, initial_q=q0, initial_dq=dq0, ik=ik)
+
+
+def _spatial_finger(ck: _Checker, name: str, f: dict[str, Any], preset: HandPreset) -> tuple[int, FingerSetup | None]:
+    """Check one finger's table of a scenario with a hand: the chain is the hand's, the motion the table's."""
+    where = f"fingers.{name}"
+    n_errors = len(ck.errors)
+    hand = preset.hand
+    finger = hand.finger(name)
+    n = finger.n_joints
+    q0, dq0, ik, path = _motion(ck, where, f, n, 3)
+    if len(ck.errors) > n_errors:
+        return n, None
+    # gravity points along world -z; in the finger's base frame through the hand's orientation and the mount
+    down = hand.mount(name).rotation.T @ hand.rotation.T @ np.array([0.0, 0.0, -1.0])
+    direction = tuple(float(v) for v in down)
+    return n, FingerSetup(finger=finger, path=path, initial_q=q0, initial_dq=dq0, ik=ik, gravity_direction=direction)
+
+
+def _hand_defaults(base: dict[str, Any], preset: HandPreset) -> dict[str, Any]:
+    """The defaults of a scenario on `preset`'s hand: the paper's settings, the hand's fingers, no paper finger.
+
+    Each finger starts at the preset's initial posture, at rest, with Newton's inverse kinematics and the
+    preset's LQR weights; its trajectory and its model-free PID gains (``controllers.pid_torque``) have no
+    default. The hybrid (ANFIS) runs are off.
+    """
+    base = copy.deepcopy(base)
+    base["hand"] = {"preset": preset.name, "urdf": "", "palm": preset.hand.palm.name, "orientation": ""}
+    lqr: dict[str, Any] = {"allow_indefinite_q": any(fp.allow_indefinite_q for fp in preset.fingers)}
+    base["fingers"], pid_torque = {}, {}
+    for finger, fp in zip(preset.hand.fingers, preset.fingers):
+        n = finger.n_joints
+        trajectory = {"start": None, "end": None, "start_velocity": [0.0] * 3, "end_velocity": [0.0] * 3}
+        base["fingers"][finger.name] = {
+            "initial_q": list(fp.initial), "initial_dq": [0.0] * n, "ik": "newton", "trajectory": trajectory
+        }  # fmt: skip
+        lqr[finger.name] = {key: [list(row) for row in getattr(fp, key)] for key in ("Q", "R", "F")}
+        pid_torque[finger.name] = {"kp": None, "ki": None, "kd": None}
+    base["controllers"]["lqr"] = lqr
+    base["controllers"]["pid_torque"] = pid_torque
+    base["ik"]["hybrid"] = "none"
+    return base
 
 
 def _lqr(ck: _Checker, lqr_raw: dict[str, Any], user: dict[str, Any], sizes: dict[str, int]) -> tuple[bool, dict]:
@@ -430,13 +479,17 @@ def _conditions(ck: _Checker, raw: dict[str, Any]) -> Conditions:
         return Conditions()
 
 
-def scenario_from_dict(data: dict[str, Any]) -> Scenario:
+def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) -> Scenario:
     """Build a validated `Scenario` from a mapping merged over the default.
 
     Parameters
     ----------
     data : dict
         A (partial) scenario mapping, as read from TOML.
+    hand : HandPreset, optional
+        The hand of a mapping with a ``[hand]`` table, as `smarthand.models.scenario_files.scenario_from_mapping`
+        reads it (preset, URDF, orientation): the fingers are its chains, and the defaults those of
+        `_hand_defaults`. A mapping with a ``[hand]`` table needs it.
 
     Raises
     ------
@@ -447,6 +500,10 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     if not isinstance(data, dict):
         raise ScenarioError([f"scenario must be a table, got {_short(data)}"])
     base = copy.deepcopy(_default_mapping())
+    if hand is not None:
+        base = _hand_defaults(base, hand)
+    elif "hand" in data:
+        raise ScenarioError(["hand: a scenario with a hand is read by smarthand.models.scenario_from_mapping"])
     # a new finger name gets the defaults of no finger, so it cannot be completed: refuse it
     for name in data.get("fingers", {}) if isinstance(data.get("fingers"), dict) else {}:
         if name not in base["fingers"]:
@@ -460,7 +517,7 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
     fingers: dict[str, FingerSetup] = {}
     sizes: dict[str, int] = {}
     for name, f in raw["fingers"].items():
-        sizes[name], setup = _finger(ck, name, f)
+        sizes[name], setup = _finger(ck, name, f) if hand is None else _spatial_finger(ck, name, f, hand)
         if setup is not None:
             fingers[name] = setup
     ctl = raw["controllers"]
@@ -491,6 +548,10 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
             ck.fail("conditions.model", f"makes the plant of finger {name!r} invalid: {exc}")
     allow, lqr = _lqr(ck, raw["controllers"]["lqr"], data, sizes)
     hybrid_ik, ik_options = _ik(ck, raw["ik"])
+    if hand is not None and hybrid_ik != "none":
+        ck.fail(
+            "ik.hybrid", f"the hybrid (ANFIS) runs are not available on a hand yet; must be 'none', got {hybrid_ik!r}"
+        )
     figs = raw["figures"]
     side = ck.number(figs["object_side"], "figures.object_side", positive=True)
     center = ck.vector(figs["object_center"], "figures.object_center", 2)
@@ -521,4 +582,5 @@ def scenario_from_dict(data: dict[str, Any]) -> Scenario:
         object_center=center,
         conditions=conditions,
         raw=raw,
+        hand=None if hand is None else hand.hand,
     )

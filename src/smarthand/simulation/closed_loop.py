@@ -12,17 +12,18 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 from smarthand import _limits
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.controllers import Controller, make_controller
-from smarthand.dynamics.numeric import forward_dynamics
+from smarthand.dynamics.finger_dynamics import finger_forward_dynamics
 from smarthand.kinematics.reference import JointReference
 from smarthand.models.conditions import Disturbance, plant_finger
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
 from smarthand.models.scenario_validation import MAX_SAMPLES
+from smarthand.models.spatial import SpatialFinger
 from smarthand.simulation.grid import output_times
 from smarthand.simulation.preparation import run_bytes, scenario_reference
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationDivergedError, SimulationResult, divergence_message
@@ -41,7 +42,7 @@ def _check_health(
 
 
 def simulate(
-    finger: Finger,
+    finger: Finger | SpatialFinger,
     controller: Controller,
     reference: JointReference,
     *,
@@ -49,7 +50,7 @@ def simulate(
     tf: float,
     q0,
     dq0,
-    g: float,
+    g: float | ArrayLike,
     dt_out: float = 0.01,
     rtol: float = 1e-10,
     atol: float = 1e-12,
@@ -63,7 +64,7 @@ def simulate(
 
     Parameters
     ----------
-    finger : Finger
+    finger : Finger or SpatialFinger
         The plant.
     controller : Controller
     reference : JointReference
@@ -72,8 +73,9 @@ def simulate(
         Time span [s].
     q0, dq0 : array_like, shape (n,)
         Initial joint angles [rad] and rates [rad/s].
-    g : float
-        Gravity acting on the plant [m/s^2].
+    g : float or array_like of shape (3,)
+        Gravity acting on the plant: along -y of a planar finger's plane [m/s^2], or the vector in the finger's
+        base frame.
     dt_out : float
         Output sampling [s]; ``tf - t0`` need not be a multiple (the last sample is ``tf``).
     rtol, atol : float
@@ -135,6 +137,7 @@ def simulate(
             f"compiled engine with a step of at most "
             f"{1.0 / (_limits.MIN_STEPS_PER_DISTURBANCE_PERIOD * d.frequency):.3g} s, or a lower frequency"
         )
+    gravity = (0.0, -float(g), 0.0) if np.ndim(g) == 0 else as_array(g, "g", (3,))
     budget = _limits.MAX_ADAPTIVE_EVALUATIONS
     evaluations = [0, math.inf]  # the count, and the end of the step after which it went over the budget
 
@@ -156,7 +159,9 @@ def simulate(
         ref = tuple(r for r in reference(t))
         tau = controller.torque(t, q, dq, ref, z)
         _check_health(t, q, dq, tau, max_torque)
-        ddq = forward_dynamics(finger, q, dq, np.clip(tau, -torque_limit, torque_limit) + dist(t), g=g)
+        ddq = finger_forward_dynamics(
+            finger, q, dq, np.clip(tau, -torque_limit, torque_limit) + dist(t), gravity=gravity
+        )
         return np.concatenate([dq, ddq, controller.internal_rate(t, q, dq, ref, z)])
 
     from scipy.integrate import solve_ivp  # here, not at import: the compiled route never loads it (0.5 s)
@@ -272,7 +277,7 @@ def simulate_scenario(
         tf=scenario.tf,
         q0=setup.initial_q,
         dq0=setup.initial_dq,
-        g=scenario.gravity,
+        g=scenario.gravity_vector(finger_name),
         dt_out=dt_out or scenario.dt_out,
         rtol=scenario.rtol,
         atol=scenario.atol,

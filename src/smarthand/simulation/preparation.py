@@ -23,10 +23,14 @@ from smarthand.control.controllers import CONTROLLERS
 from smarthand.control.stability import LinearizedLoop, linearized_loop
 from smarthand.kinematics.ik.base import IK_METHODS, IKSolver, make_ik_solver
 from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
+from smarthand.kinematics.spatial_ik import SPATIAL_IK_METHODS, make_spatial_ik_solver
+from smarthand.kinematics.spatial_ik.base import knuckle
+from smarthand.kinematics.spatial_workspace import unreachable_spatial_targets
 from smarthand.kinematics.workspace import unreachable_targets
 from smarthand.models.conditions import Conditions
 from smarthand.models.scenario import FingerSetup, Scenario, ScenarioError
 from smarthand.models.scenario_files import load_scenario
+from smarthand.models.spatial import SpatialFinger
 from smarthand.simulation.grid import StepGrid
 from smarthand.trajectory.cubic import cubic_trajectory
 
@@ -74,16 +78,19 @@ def reachability_errors(
         errors.append(f"ik.hybrid: must be one of {sorted(IK_METHODS)} or 'none', got {hybrid_ik!r}")
     for name, setup in fingers.items():
         f, spec = setup.finger, setup.path
-        if setup.ik not in IK_METHODS:
-            errors.append(f"fingers.{name}.ik: must be one of {sorted(IK_METHODS)}, got {setup.ik!r}")
-        elif setup.ik == "analytic" and (f.n_joints != 2 or f.n_independent != 2):
+        methods = SPATIAL_IK_METHODS if setup.spatial else IK_METHODS
+        unreachable_of = unreachable_spatial_targets if setup.spatial else unreachable_targets
+        origin = knuckle(f) if setup.spatial else np.asarray(f.base)
+        if setup.ik not in methods:
+            errors.append(f"fingers.{name}.ik: must be one of {sorted(methods)}, got {setup.ik!r}")
+        elif setup.ik == "analytic" and not setup.spatial and (f.n_joints != 2 or f.n_independent != 2):
             errors.append(f"fingers.{name}.ik: 'analytic' needs a two-link finger without coupling; use 'newton'")
         ends_ok = True
         for key in ("start", "end"):
             p = np.asarray(getattr(spec, key), dtype=float)
             with np.errstate(all="ignore"):  # a target at 1e300 m overflows in the norms; reported by key below
-                unreachable = unreachable_targets(f, p[None])[0]
-                dist = float(np.linalg.norm(p - np.asarray(f.base)))
+                unreachable = unreachable_of(f, p[None])[0]
+                dist = float(np.linalg.norm(p - origin))
             if unreachable:
                 ends_ok = False
                 errors.append(
@@ -95,7 +102,7 @@ def reachability_errors(
             t = np.linspace(t0, tf, samples)
             with np.errstate(all="ignore"):  # so do absurd end velocities along the path
                 p = path.evaluate(t)[0]
-                bad = np.flatnonzero(unreachable_targets(f, p))
+                bad = np.flatnonzero(unreachable_of(f, p))
             if len(bad):
                 i = bad[0]
                 errors.append(
@@ -219,9 +226,11 @@ def _hashable(value):
 def _ik_choice(scenario: Scenario, finger_name: str, method: str | None) -> tuple[str, tuple]:
     """The IK method (checked) and its options as a sorted, hashable tuple of items."""
     where = f"fingers.{finger_name}.ik" if method is None else "`method`"
-    method = scenario.fingers[finger_name].ik if method is None else method
-    if method not in IK_METHODS:
-        raise ScenarioError([f"{where}: must be one of {sorted(IK_METHODS)}, got {method!r}"])
+    setup = scenario.fingers[finger_name]
+    method = setup.ik if method is None else method
+    methods = SPATIAL_IK_METHODS if setup.spatial else IK_METHODS
+    if method not in methods:
+        raise ScenarioError([f"{where}: must be one of {sorted(methods)}, got {method!r}"])
     options = tuple(sorted((k, _hashable(v)) for k, v in scenario.ik_options.get(method, {}).items()))
     return method, options
 
@@ -230,8 +239,9 @@ def _ik_solver(finger, finger_name: str, method: str, options: tuple) -> IKSolve
     opts = {k: list(v) if isinstance(v, tuple) else v for k, v in options}
     if "seed" in opts:
         opts["rng"] = opts.pop("seed")
+    make = make_spatial_ik_solver if isinstance(finger, SpatialFinger) else make_ik_solver
     try:
-        return make_ik_solver(method, finger, **opts)
+        return make(method, finger, **opts)
     except (TypeError, SmarthandError) as exc:
         raise ScenarioError([f"ik.{method} (inverse kinematics of finger {finger_name!r}): {exc}"]) from None
 

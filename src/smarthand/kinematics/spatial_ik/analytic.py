@@ -254,9 +254,14 @@ def _shape_roots(dec: ChainDecomposition, r2: NDArray[np.float64], lo: float, hi
         dfx = 2 * np.sum(vx * dvx, axis=-1)
         with np.errstate(divide="ignore", invalid="ignore"):
             xn = x - fx / dfx
-        bad = ~np.isfinite(xn) | (xn <= np.minimum(a, b)) | (xn >= np.maximum(a, b))
+        # a step outside the bracket is refused; one onto its end (converged there) is kept
+        bad = ~np.isfinite(xn) | (xn < np.minimum(a, b)) | (xn > np.maximum(a, b))
         xn = np.where(bad, 0.5 * (a + b), xn)
-        if np.all(np.abs(xn - x) <= 1e-16 * np.maximum(1.0, np.abs(x))) or np.all(fx == 0):
+        # converged: the step is a few units in the last place, or the residual is at the rounding of r^2 (then
+        # Newton only wanders by the rounding's ratio to the slope, and a tighter test would run on to the cap)
+        eps = np.finfo(float).eps
+        still = (np.abs(xn - x) > 4 * eps * np.maximum(1.0, np.abs(x))) & (np.abs(fx) > 16 * eps * rr)
+        if not still.any():
             x = xn
             break
         x = xn

@@ -17,9 +17,14 @@ from the given joint angles (path continuation) or from a seeded set of starts i
 
 from __future__ import annotations
 
+from functools import lru_cache
+from importlib import resources
+from types import ModuleType
+
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand._cache import source_module
 from smarthand._validation import SmarthandError
 from smarthand.kinematics.ik.newton import damped_newton
 from smarthand.kinematics.spatial import coupled_fingertip_jacobian, fingertip_position
@@ -82,6 +87,29 @@ def spatial_newton_solve(
         residual_and_jacobian, theta0, unit=1.0 / finger.reach, max_iterations=max_iterations, damping=damping,
         fixed=fixed, max_step=MAX_STEP,
     )  # fmt: skip
+
+
+@lru_cache(maxsize=1)
+def _kernels() -> ModuleType:
+    """The compiled continuation (`newton_kernels.py`), from the on-disk cache."""
+    text = resources.files("smarthand.kinematics.spatial_ik").joinpath("newton_kernels.py").read_text(encoding="utf-8")
+    names = ("_newton", "_work", "spatial_newton_path", "spatial_newton_each")
+    body = (
+        text
+        + "\n\nfrom numba import njit as _njit  # noqa: E402\n\n"
+        + "".join(f"{name} = _njit(cache=True)({name})\n" for name in names)
+    )
+    return source_module("spatial_newton_path", body)
+
+
+def _chain_arrays(finger: SpatialFinger) -> tuple[NDArray[np.float64], ...]:
+    """The chain as the compiled continuation reads it: placements' rotations and origins, axes, the tip."""
+    return (
+        np.array([j.rotation for j in finger.joints]),
+        np.array([j.xyz for j in finger.joints]),
+        np.array([j.axis for j in finger.joints]),
+        np.array(finger.tip, dtype=float),
+    )
 
 
 @register_spatial_ik_method("newton")
@@ -166,8 +194,11 @@ class SpatialNewtonIK:
     def solve_path(self, targets: NDArray[np.float64]) -> SpatialIKResult:
         """Solve a path of targets by continuation: each node's Newton iteration starts from the previous solution.
 
-        The first node is solved as by `solve` (from the starts); a node not reached from the previous
-        solution is solved again as `solve` with ``initial`` (the previous solution, then every start).
+        The first node is solved as by `solve` (from the starts). For at most three independent coordinates
+        the continuation runs in compiled code (`newton_kernels.py`, the iteration of `spatial_newton_solve`),
+        each node then settled into its limits as `solve` does; from the first node not reached that way on,
+        and for redundant chains, node by node: a node not reached from the previous solution is solved again
+        as `solve` with ``initial`` (the previous solution, then every start).
 
         Parameters
         ----------
@@ -178,22 +209,46 @@ class SpatialNewtonIK:
         -------
         SpatialIKResult
         """
-        targets = np.asarray(targets, dtype=float)
-        theta = np.empty((len(targets), self.finger.n_independent))
-        S = self.finger.coupling_matrix
-        for i in range(len(targets)):
+        f = self.finger
+        targets = np.ascontiguousarray(targets, dtype=float)
+        theta = np.empty((len(targets), f.n_independent))
+        S = f.coupling_matrix
+        theta[0] = self.solve(targets[:1]).theta[0]
+        start = 1
+        if len(targets) > 1 and f.n_independent <= 3:
+            raw = np.empty((len(targets) - 1, f.n_independent))
+            _kernels().spatial_newton_path(
+                *_chain_arrays(f), S, theta[0].copy(), targets[1:], 1.0 / f.reach, 1e-14, MAX_STEP,
+                self.max_iterations, raw,
+            )  # fmt: skip
+            theta[1:] = self._settle(targets[1:], raw)
+            bad = np.flatnonzero(~self._ok(targets, theta))
+            start = int(bad[0]) if len(bad) else len(targets)
+        for i in range(max(start, 1), len(targets)):
             node = targets[i : i + 1]
-            if i == 0:
-                theta[0] = self.solve(node).theta[0]
-                continue
             th = self._converge(node, theta[i - 1 : i])
             if not self._ok(node, th)[0]:
                 th = self.solve(node, initial=theta[i - 1 : i] @ S.T).theta
             theta[i] = th[0]
-        return make_spatial_result(self.finger, targets, theta, self.name, self.tolerance)
+        return make_spatial_result(f, targets, theta, self.name, self.tolerance)
 
     def _converge(self, targets: NDArray[np.float64], theta0: NDArray[np.float64]) -> NDArray[np.float64]:
-        """Newton from `theta0`, then the converged coordinates brought into the limits where only nominally out.
+        """Newton from `theta0`, then `_settle`: compiled for at most three independent coordinates
+        (`newton_kernels.py`), else `spatial_newton_solve`."""
+        f = self.finger
+        if f.n_independent <= 3:
+            theta = np.empty((len(targets), f.n_independent))
+            _kernels().spatial_newton_each(
+                *_chain_arrays(f), f.coupling_matrix, np.ascontiguousarray(theta0, dtype=float),
+                np.ascontiguousarray(targets, dtype=float), 1.0 / f.reach, 1e-14, MAX_STEP, self.max_iterations,
+                theta,
+            )  # fmt: skip
+        else:
+            theta = spatial_newton_solve(f, targets, theta0, max_iterations=self.max_iterations)
+        return self._settle(targets, theta)
+
+    def _settle(self, targets: NDArray[np.float64], theta: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Converged coordinates brought into the limits where only nominally out.
 
         Each joint that is its own independent coordinate (coefficient 1) is shifted by whole turns towards
         the centre of its limits (the fingertip is 2 pi periodic in it) and re-converged; coordinates within
@@ -201,7 +256,6 @@ class SpatialNewtonIK:
         singular corner Newton stops ~1e-8 rad outside), as the planar `NewtonIK` does.
         """
         f = self.finger
-        theta = spatial_newton_solve(f, targets, theta0, max_iterations=self.max_iterations)
         S = f.coupling_matrix
         lim = f.limits_array
         q = theta @ S.T

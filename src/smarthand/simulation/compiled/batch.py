@@ -12,7 +12,8 @@ from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
-from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.dynamics.finger_dynamics import engine_parameters
+from smarthand.dynamics.spatial_codegen import n_spatial_parameters
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
@@ -324,7 +325,8 @@ def simulate_batch(
                 rates[key] = transient_rate(sc, r.finger, r.controller, refs[i])
             rate = rates[key]
         grids.append(step_grid(sc.t0, sc.tf, dt=step, dt_out=d_out, dt_initial=dt_initial, rate=rate))
-        groups.setdefault((int(n_joints[i]), active), []).append(i)
+        spatial = items[i].scenario.fingers[items[i].finger].spatial
+        groups.setdefault((int(n_joints[i]), spatial, active), []).append(i)
     previous_threads = numba.get_num_threads()
     if workers is not None:
         limit = numba.config.NUMBA_NUM_THREADS
@@ -333,11 +335,11 @@ def simulate_batch(
         numba.set_num_threads(workers)
     try:
         with _BATCH_LOCK:
-            for (n, active), idx in groups.items():
-                module = kernels(n, conditions=active)
+            for (n, spatial, active), idx in groups.items():
+                module = kernels(n, conditions=active, spatial=spatial)
                 for chunk in _chunks(items, refs, idx, n, grids, memory_budget):
                     batch = _run_chunk(
-                        items, refs, conds, chunk, n, grids, module, zoh, max_torque, keep_trajectories
+                        items, refs, conds, chunk, n, spatial, grids, module, zoh, max_torque, keep_trajectories
                     )  # fmt: skip
                     for i, ok, message, traj in batch:
                         success[i] = ok
@@ -401,7 +403,7 @@ def _chunks(items: list[BatchRun], refs: list, idx: list[int], n: int, grids: li
         yield chunk
 
 
-def _run_chunk(items, refs, conds, chunk, n, grids, module, zoh, max_torque, keep):
+def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_torque, keep):
     """Run one chunk in the parallel kernel; yields ``(i, ok, message, (metrics, trajectory))`` per run."""
     m = len(chunk)
     grid_rows: dict[int, int] = {}  # id of a distinct grid -> its index in the chunk's grid arrays
@@ -418,8 +420,9 @@ def _run_chunk(items, refs, conds, chunk, n, grids, module, zoh, max_torque, kee
     K_step = np.empty(m, dtype=np.int64)
     res_off = np.zeros(m, dtype=np.int64)
     y0s = np.zeros((m, 3 * n))
-    pps = np.empty((m, 4 * n + 1))
-    pms = np.empty((m, 4 * n + 1))
+    width = n_spatial_parameters(n) if spatial else 4 * n + 1
+    pps = np.empty((m, width))
+    pms = np.empty((m, width))
     same = np.empty(m, dtype=np.bool_)
     kis = np.zeros((m, n))
     nzs = np.zeros(m, dtype=np.int64)
@@ -452,8 +455,8 @@ def _run_chunk(items, refs, conds, chunk, n, grids, module, zoh, max_torque, kee
         kis[row] = outer.K_I
         nzs[row] = outer.n_internal
         y0s[row, : 2 * n] = np.concatenate([setup.initial_q, setup.initial_dq])
-        pms[row] = dynamics_parameters(setup.finger, g=sc.gravity)
-        pps[row] = plant_vector(r.plant, setup.finger, sc.gravity, conds[i], f"runs[{i}].plant")
+        pms[row] = engine_parameters(setup.finger, sc.gravity_vector(r.finger))
+        pps[row] = plant_vector(r.plant, setup.finger, sc.gravity_vector(r.finger), conds[i], f"runs[{i}].plant")
         cvs[row] = condition_vector(conds[i], outer)
         same[row] = bool(np.array_equal(pps[row], pms[row]))
         res_off[row] = samples

@@ -24,9 +24,9 @@ stage times ``t_0, t_0 + h_0/2, t_1, ...``; ``K``, shape (m, n, 2n), the gain at
 those times (``kstep = 1``) or a constant gain (``m = 1``, ``kstep = 0``).
 In the ideal kernel, when the plant is the controller's model (``same``) and the torque is feedback
 linearized, :math:`\ddot q = M^{-1}(M(\ddot q_d - u) + N - N) = \ddot q_d - u` exactly: the loop
-integrates that, and evaluates M and N once per step (at its first stage) for the torque, its
-``max_torque`` check and the output samples; a non-finite command is reported at its own stage as the
-torque it makes. Any other plant is integrated through its own dynamics at every stage.
+integrates that, and evaluates M and N only at the output samples (the first stage of their steps) for the
+torque and its ``max_torque`` check; a non-finite command is reported at its own stage as the torque it
+makes. Any other plant is integrated through its own dynamics at every stage.
 With ``feedback_linearized`` off (``cond[Cond.FEEDBACK_LINEARIZED] = 0``) the torque is the outer loop's
 output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
 realistic conditions (see `run`): sampled-data control with a delay, sensor
@@ -353,10 +353,10 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 mass_matrix_and_bias(q, dq, pp, Mp, Np)
                 for j in range(n):
                     S[2, j] = S[9, j]
-            elif exact and st > 0:
+            elif exact and (st > 0 or o >= out_steps.shape[0] or out_steps[o] != k):
                 # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque, and its
-                # check against max_torque, at every step's first stage (so at every output sample); here only
-                # if the command is not finite, to report the torque that it makes
+                # check against max_torque, at the output samples (the first stage of their steps); elsewhere
+                # only if the command is not finite, to report the torque that it makes
                 outer_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, S[1])
                 for j in range(n):
                     if not np.isfinite(S[1, j]):
@@ -427,7 +427,7 @@ def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh,
     pp, pm : ndarray, shape (4n + 1,)
         Parameters of the plant and of the controller's model (`smarthand.dynamics.codegen.dynamics_parameters`).
     same : bool
-        Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics once per step, see above).
+        Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics at the output samples only, see above).
     ref : ndarray, shape (2N + 1, 3, n)
         :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times ``t_0, t_0 + h_0/2, t_1, ...`` [rad, rad/s, rad/s^2].
     K : ndarray, shape (2N + 1, n, 2n) or (1, n, 2n)

@@ -15,9 +15,11 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.laws import CompiledOuterLoop
-from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.dynamics.finger_dynamics import engine_parameters
+from smarthand.dynamics.spatial_codegen import n_spatial_parameters
 from smarthand.models.conditions import Conditions, plant_finger
 from smarthand.models.finger import Finger
+from smarthand.models.spatial import SpatialFinger
 
 __all__ = ["Cond", "condition_vector", "kernel_conditions_active", "plant_vector"]
 
@@ -86,30 +88,48 @@ def kernel_conditions_active(conditions: Conditions, *, zoh: bool) -> bool:
 
 
 def plant_vector(
-    plant: Finger | ArrayLike | None, nominal: Finger, g: float, conditions: Conditions, name: str
+    plant: Finger | SpatialFinger | ArrayLike | None,
+    nominal: Finger | SpatialFinger,
+    gravity: ArrayLike,
+    conditions: Conditions,
+    name: str,
 ) -> NDArray[np.float64]:
-    """The parameter vector, shape (4n + 1,), of the simulated plant (see `dynamics_parameters`).
+    """The parameter vector of the simulated plant (`smarthand.dynamics.finger_dynamics.engine_parameters`).
 
     Parameters
     ----------
-    plant : Finger or array_like of shape (4n + 1,) or None
-        The plant if it differs from the controller's model; None: `nominal` under the conditions' model error.
-    nominal : Finger
+    plant : Finger, SpatialFinger, array_like or None
+        The plant if it differs from the controller's model (a finger of the same kind and number of joints, or
+        its parameter vector); None: `nominal` under the conditions' model error.
+    nominal : Finger or SpatialFinger
         The controller's model.
-    g : float
-        Gravity acting on a `Finger` plant [m/s^2].
+    gravity : array_like, shape (3,)
+        Gravity acting on a finger plant, in its base frame [m/s^2] (a planar one's along -y).
     conditions : Conditions
         Its ``model`` error applies when `plant` is None.
     name : str
         The argument's name, for errors.
+
+    Returns
+    -------
+    ndarray
+        Shape (4n + 1,) for a planar finger, (28n + 3,) for a spatial one.
     """
     n = nominal.n_joints
     if plant is None:
         plant = plant_finger(nominal, conditions.model) if conditions.model.active else nominal
-    if isinstance(plant, Finger):
-        if plant.n_joints != n:
-            raise SmarthandError(f"`{name}` must have {n} joints like finger {nominal.name!r}, got {plant.n_joints}")
-        return dynamics_parameters(plant, g=g)
+    if isinstance(plant, (Finger, SpatialFinger)):
+        if type(plant) is not type(nominal) or plant.n_joints != n:
+            raise SmarthandError(
+                f"`{name}` must be a {type(nominal).__name__} with {n} joints like finger {nominal.name!r}, "
+                f"got a {type(plant).__name__} with {plant.n_joints}"
+            )
+        return engine_parameters(plant, gravity)
+    if isinstance(nominal, SpatialFinger):
+        p = as_array(plant, name, (n_spatial_parameters(n),))
+        if not np.all(np.isfinite(p)):
+            raise SmarthandError(f"`{name}` must be finite (see spatial_parameters), got {np.round(p, 6).tolist()}")
+        return p
     p = as_array(plant, name, (4 * n + 1,))
     if np.any(p[: 3 * n] <= 0) or np.any(p[3 * n : 4 * n] < 0) or p[4 * n] < 0:
         raise SmarthandError(

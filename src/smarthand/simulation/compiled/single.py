@@ -48,7 +48,7 @@ from numpy.typing import ArrayLike, NDArray
 from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
 from smarthand.control.laws import CompiledOuterLoop
-from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.dynamics.finger_dynamics import engine_parameters
 from smarthand.kinematics.reference import JointReference
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
@@ -200,7 +200,7 @@ class PreparedRun:
     pp, pm : ndarray, shape (4n + 1,)
         Parameters of the plant and of the controller's model.
     same : bool
-        Whether they are equal (then the ideal kernel evaluates the dynamics once per step).
+        Whether they are equal (then the ideal kernel evaluates the dynamics at the output samples only).
     zoh : bool
     max_torque : float
     cond : ndarray, shape (len(Cond),)
@@ -319,9 +319,9 @@ def prepare_run(
     check_compiled_run(scenario, finger_name, controller_name, conditions=cond, grid=grid, zoh=zoh, reference=ref)
     outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
     table = reference_table(ref, grid.stage_times, n)
-    pm = dynamics_parameters(setup.finger, g=scenario.gravity)
+    pm = engine_parameters(setup.finger, scenario.gravity_vector(finger_name))
     g_plant = scenario.gravity if plant_gravity is None else float(plant_gravity)
-    pp = plant_vector(plant, setup.finger, g_plant, cond, "plant")
+    pp = plant_vector(plant, setup.finger, g_plant * np.array(setup.gravity_direction), cond, "plant")
     y0 = np.concatenate([setup.initial_q, setup.initial_dq, np.zeros(n)])
     return PreparedRun(
         n=n,
@@ -335,7 +335,7 @@ def prepare_run(
         zoh=zoh,
         max_torque=max_torque,
         cond=condition_vector(cond, outer),
-        kernels=kernels(n, conditions=kernel_conditions_active(cond, zoh=zoh)),
+        kernels=kernels(n, conditions=kernel_conditions_active(cond, zoh=zoh), spatial=setup.spatial),
     )
 
 
