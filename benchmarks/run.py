@@ -35,7 +35,9 @@ def main() -> int:
     parser.add_argument("--markdown", help="also write the table to this file")
     args = parser.parse_args()
 
+    import bench_c_export
     import bench_engine
+    import bench_grasp
     import bench_hand
     import bench_reproduce
     import bench_riccati
@@ -57,6 +59,10 @@ def main() -> int:
     rows += bench_user.run(args.quick)
     print("== the spatial hand (issue 13)")
     rows += bench_hand.run(args.quick)
+    print("== grasping with contact, MuJoCo (issue 14)")
+    rows += bench_grasp.run(args.quick)
+    print("== the controller as C (issue 15)")
+    rows += bench_c_export.run(args.quick)
     if not args.skip_reproduce:
         print("== smarthand reproduce")
         rows += bench_reproduce.run(args.quick)

@@ -26,7 +26,9 @@ def test_reproduce_five_finger_writes_a_figure_per_controller_the_hand_in_3d_and
     assert main(["reproduce", "--preset", "five-finger", "--out", str(hand)]) == 0
     stdout = capsys.readouterr().out
     names = {p.name for p in hand.iterdir()} - {".smarthand-output.json"}
-    assert names == {"fig_pid_hand.png", "fig_lqr_hand.png", "fig_hand_3d.png", "metrics.json", "metrics.md", "runs"}
+    assert names == {
+        "fig_pid_hand.png", "fig_lqr_hand.png", "fig_hand_3d.png", "metrics.json", "metrics.md", "report.html", "runs"
+    }  # fmt: skip
     assert {p.name for p in (hand / "runs").iterdir()} == {f"{c}_{f}.csv" for c in ("pid", "lqr") for f in FIVE}
     data = json.loads((hand / "metrics.json").read_text())
     assert set(data["runs"]) == {f"{c}/{f}" for c in ("pid", "lqr") for f in FIVE}

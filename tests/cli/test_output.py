@@ -60,6 +60,7 @@ EXPECTED_FILES = {
     "fig10_anfis_lqr_index.png",
     "metrics.json",
     "metrics.md",
+    "report.html",
     "runs",
     MARKER,  # what smarthand wrote there: --force replaces the directory only if nothing else is in it
 }

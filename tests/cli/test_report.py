@@ -95,10 +95,10 @@ def test_out_writes_elsewhere_and_leaves_the_directory_alone(out_dir, tmp_path):
     [
         (
             lambda d: d / "missing",
-            r"DIR must be an output directory of smarthand reproduce or smarthand study "
-            r"\(holding metrics.json or study.json\), got '.*missing', which does not exist",
+            r"DIR must be an output directory of smarthand reproduce, smarthand study or smarthand grasp "
+            r"\(holding metrics.json, study.json or grasp.json\), got '.*missing', which does not exist",
         ),
-        (lambda d: d, r"DIR must be an output directory .*, which holds neither"),
+        (lambda d: d, r"DIR must be an output directory .*, which holds none of them"),
         (lambda d: (d / "metrics.json").write_text("{") and d, r"DIR '.*': metrics.json must be JSON, got an error"),
     ],
 )

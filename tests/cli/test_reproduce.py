@@ -22,6 +22,7 @@ def test_reproduce_writes_everything(tmp_path, capsys):
         "fig10_anfis_lqr_index.png",
         "metrics.json",
         "metrics.md",
+        "report.html",
         "runs",
         ".smarthand-output.json",  # what smarthand wrote there, for --force
     }

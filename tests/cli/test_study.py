@@ -38,6 +38,7 @@ def test_robustness_writes_tables_summary_and_figures(tmp_path, capsys):
         "summary.csv",
         "summary.md",
         "study.json",
+        "report.html",
         "box_1s.png",
         "box_0.5s.png",
         "worst_1s.png",
@@ -95,6 +96,7 @@ def test_sweep_writes_heatmaps_and_the_best_point(tmp_path, capsys):
         "summary.csv",
         "summary.md",
         "study.json",
+        "report.html",
         "heatmap_thumb.png",
         ".smarthand-output.json",  # what smarthand wrote there, for --force
     }

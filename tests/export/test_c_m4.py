@@ -47,3 +47,20 @@ def test_a_spatial_finger_compiles_for_the_m4_with_constant_data_only(tmp_path, 
     ex = export_hand_c("anatomical", "index", "lqr", precision=precision, gain_tol=1e-6)
     s = cross_compile(ex, tmp_path)
     assert (s.data, s.bss) == (0, 0) and ex.table_bytes <= s.rodata <= ex.table_bytes + 1024
+
+
+@pytest.mark.parametrize("precision", list(PRECISIONS))
+@pytest.mark.parametrize("controller", C_CONTROLLERS)
+@pytest.mark.parametrize("finger", ["thumb", "index"])
+def test_a_step_needs_a_small_static_stack(paper, tmp_path, finger, controller, precision):
+    # oracle: the compiler's own stack report (-fstack-usage): static (no alloca, no variable-length array)
+    # and bounded; docs/embedded.md's RAM table quotes these numbers (at most 544 bytes here)
+    from smarthand.export.c_build import M4_FLAGS
+
+    cross_compile(
+        export_c(paper, finger, controller, precision=precision), tmp_path, flags=(*M4_FLAGS, "-fstack-usage")
+    )
+    (report,) = tmp_path.glob("*.su")
+    lines = {line.split("\t")[0].rsplit(":", 1)[-1]: line.split("\t")[1:] for line in report.read_text().splitlines()}
+    size, kind = lines[f"smarthand_{finger}_step"]
+    assert kind == "static" and 0 < int(size) <= 1024

@@ -53,10 +53,16 @@ def test_gravity_points_down_the_world_in_each_fingers_frame():
     sc = load_scenario(None, preset="anatomical")
     hand = sc.hand
     for name, setup in sc.fingers.items():
-        np.testing.assert_allclose(
-            sc.gravity_vector(name), hand.finger_gravity(name) * sc.gravity / hand.g, rtol=0, atol=1e-12
-        )
+        np.testing.assert_allclose(sc.gravity_vector(name), hand.finger_gravity(name), rtol=0, atol=1e-12)
         assert abs(np.linalg.norm(setup.gravity_direction) - 1.0) < 1e-15
+
+
+def test_the_hand_carries_the_scenarios_gravity():
+    data = _mapping("five-finger")
+    data["simulation"] = {"gravity": 0.0}
+    sc = scenario_from_mapping(data)
+    assert sc.hand.g == 0.0 and not sc.gravity_vector("middle").any()
+    assert abs(np.linalg.norm(sc.fingers["middle"].gravity_direction) - 1.0) < 1e-15
 
 
 def test_orientation_turns_gravity():
@@ -136,3 +142,48 @@ def test_the_low_level_builder_sends_hands_to_the_front():
 def test_scenario_round_trips_through_its_raw_mapping():
     sc = load_scenario(None, preset="anatomical")
     assert scenario_from_mapping(sc.raw) == sc
+
+
+def test_a_relative_urdf_is_recorded_where_it_was_found(tmp_path, monkeypatch):
+    hp = load_hand_preset("five-finger")
+    (tmp_path / "d1").mkdir()
+    (tmp_path / "d1" / "hand.urdf").write_text(hand_to_urdf(hp.hand))
+    config = tmp_path / "d1" / "s.toml"
+    config.write_text('[hand]\npreset = "five-finger"\nurdf = "hand.urdf"\n')
+    monkeypatch.chdir(tmp_path)  # elsewhere: the record must still rebuild the scenario
+    sc = load_scenario(config, preset="five-finger")
+    assert scenario_from_mapping(sc.raw) == sc
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t: t.replace('<child link="thumb_link2" />', '<child link="nope" />', 1),
+         r"^hand\.urdf: joint '.*' names child link 'nope', which the URDF does not have$"),
+        (lambda t: t, r"^hand\.palm: link 'wrist' is not a link of the URDF"),
+    ],
+)  # fmt: skip
+def test_urdf_problems_are_one_line_naming_the_key(tmp_path, edit, message):
+    text = hand_to_urdf(load_hand_preset("five-finger").hand)
+    assert '<child link="thumb_link2" />' in text
+    (tmp_path / "hand.urdf").write_text(edit(text))
+    palm = "wrist" if "palm" in message else "palm"
+    (tmp_path / "s.toml").write_text(f'[hand]\npreset = "five-finger"\nurdf = "hand.urdf"\npalm = "{palm}"\n')
+    with pytest.raises(ScenarioError, match=message) as info:
+        load_scenario(tmp_path / "s.toml", preset="five-finger")
+    assert len(info.value.errors) == 1
+
+
+def test_a_urdf_hand_with_the_wrong_fingers_names_them(tmp_path):
+    (tmp_path / "hand.urdf").write_text(hand_to_urdf(load_hand_preset("paper").hand))
+    (tmp_path / "s.toml").write_text('[hand]\npreset = "five-finger"\nurdf = "hand.urdf"\n')
+    with pytest.raises(ScenarioError, match=r"^hand\.urdf: the hand at link 'palm' has fingers \(name, joints\) "
+                       r"\[\('thumb', 2\), \('index', 3\)\]; preset 'five-finger' needs \[\('thumb', 2\)"):  # fmt: skip
+        load_scenario(tmp_path / "s.toml", preset="five-finger")
+
+
+def test_the_anfis_is_refused_on_a_hands_finger():
+    data = _mapping("five-finger")
+    data["fingers"]["ring"]["ik"] = "anfis"
+    with pytest.raises(ScenarioError, match=r"^fingers\.ring\.ik: the ANFIS inverse kinematics is not available"):
+        scenario_from_mapping(data)

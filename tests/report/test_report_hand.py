@@ -22,7 +22,7 @@ from test_report_browser import FIGURE_STATE, _open
 
 from browser import pixel_spread
 from smarthand.cli.main import main
-from smarthand.kinematics.spatial import hand_fingertip_position
+from smarthand.kinematics.spatial import hand_fingertip_position, hand_link_points
 from smarthand.models import load_scenario
 from smarthand.report import build_report, read_output_directory
 from smarthand.report.animation import frame_indices
@@ -154,6 +154,18 @@ def test_reproduce_wrote_the_hand_report_small_and_naming_no_place(hand_dir, han
         assert place not in page, place
     assert not re.search(r"(/tmp/|/home/|/root/|/Users/|[A-Z]:\\\\)", page)
     assert "the 5 fingers of hand &#x27;five-finger&#x27; in 3-D" in page
+
+
+def test_the_scenario_section_describes_the_hand_that_ran(hand_report):
+    hand = load_scenario(None, preset="five-finger").hand
+    section = re.search(r'<section id="scenario">(.*?)</section>', hand_report.html, re.S).group(1)
+    assert "5 fingers, 14 joints" in section and "(0, 0, -9.81) m/s<sup>2</sup> in the hand frame" in section
+    for name in FINGERS:  # the segments drawn are those of the chain: its points at q = 0, one after the other
+        n = hand.finger(name).n_joints
+        segments = np.linalg.norm(np.diff(hand_link_points(hand, name, np.zeros(n)), axis=0), axis=-1)
+        limits = ", ".join(f"[{lo:.4g}, {hi:.4g}]" for lo, hi in np.degrees(hand.finger(name).limits_array))
+        row = f"<td>{name}</td><td>{n}</td><td>{', '.join(f'{v:.4g}' for v in segments)}</td>"
+        assert row in section and limits in section, name
 
 
 def test_the_anatomical_hand_report_stays_small(tmp_path_factory):

@@ -76,7 +76,9 @@ def test_not_a_directory(tmp_path):
 
 
 def test_a_directory_without_a_record(tmp_path):
-    with pytest.raises(ReportInputError, match=r"holding metrics.json or study.json\), got .*, which holds neither"):
+    with pytest.raises(
+        ReportInputError, match=r"holding metrics.json, study.json or grasp.json\), got .*, which holds none of them"
+    ):
         read_output_directory(tmp_path)
 
 

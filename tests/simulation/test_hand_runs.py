@@ -57,7 +57,8 @@ def test_the_five_finger_index_is_the_papers_index(controller):
 
 
 def test_compiled_engine_equals_the_scipy_route_on_a_spatial_finger():
-    sc = load_scenario(None, preset="anatomical")
+    # a 5 s motion (the SciPy route at rtol 1e-10 takes ~15 s per 20 s run of a four-joint chain)
+    sc = dataclasses.replace(load_scenario(None, preset="anatomical"), tf=5.0)
     for controller in ("lqr", "pid_torque"):
         a = simulate_compiled(sc, "thumb", controller)
         b = simulate_scenario(sc, "thumb", controller)

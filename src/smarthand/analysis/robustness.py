@@ -40,7 +40,7 @@ from smarthand.analysis.batches import merge_batches, run_batches
 from smarthand.analysis.tables import Table, metric_columns
 from smarthand.analysis.tuning import tune_scenario
 from smarthand.control.controllers import compiled_controllers
-from smarthand.dynamics.codegen import dynamics_parameters
+from smarthand.dynamics.finger_dynamics import engine_parameters, gravity_vector
 from smarthand.dynamics.spatial_codegen import scaled_spatial_parameters
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
@@ -218,7 +218,7 @@ class RobustnessResult:
         (NaN for a failed run), ``success``, ``message``, and the run's plant factors of that
         joint's link (``mass_factor``, ``inertia_factor``, ``length_factor``, ``com_factor``) and ``noise_seed``.
     plants : dict of str to ndarray
-        Per finger, the plant parameter vectors of the runs, shape (n_runs, 4n + 1).
+        Per finger, the plant parameter vectors of the runs, shape (n_runs, P) (`perturbed_plants`).
     seeds : ndarray of int, shape (n_runs,)
         Noise seed of each run.
     scenarios : dict of float to Scenario
@@ -354,8 +354,8 @@ def perturbed_plants(
         :math:`\sigma` (``"lognormal"``, >= 0). A parameter given with 0 is still drawn (its factors are 1).
     distribution : {"uniform", "lognormal"}
     gravity : float or array_like of shape (3,)
-        Gravity of the plants: along -y of a planar finger's plane [m/s^2] (the vector's last entry), or in a
-        spatial finger's base frame.
+        Gravity of the plants in the finger's base frame [m/s^2]; a number is a planar finger's ``(0, -g, 0)``
+        (`smarthand.dynamics.finger_dynamics.gravity_vector`). A planar plant vector ends with g.
     rng : numpy.random.Generator or int or None
         Normalised with `numpy.random.default_rng` (a Generator is used, and advanced, as it is).
 
@@ -392,11 +392,10 @@ def perturbed_plants(
     else:
         f[:, drawn, :] = np.exp(width * rng.standard_normal((n, len(drawn), k)))
     if isinstance(finger, SpatialFinger):
-        return scaled_spatial_parameters(finger, gravity, f), f
+        return scaled_spatial_parameters(finger, gravity_vector(gravity), f), f
     with np.errstate(divide="ignore"):  # a centre of mass at the joint (com = 0) is never clipped
         f[:, 3, :] = np.minimum(f[:, 3, :], f[:, 0, :] * np.array(finger.lengths) / np.array(finger.com))
-    g = -float(np.asarray(gravity, dtype=float)[1]) if np.ndim(gravity) else gravity
-    p = np.tile(dynamics_parameters(finger, g=g), (n, 1))
+    p = np.tile(engine_parameters(finger, gravity), (n, 1))
     p[:, : 4 * k] *= f.reshape(n, 4 * k)
     return p, f
 

@@ -75,15 +75,21 @@ def check_ik(scenario: Scenario, fingers: Sequence[str], method: str | None) -> 
     method : str, optional
         The ``--ik`` given (None: each finger's own, checked with the scenario).
     """
-    if method is None or method == "anfis":
+    if method is None:
         return
-    from smarthand.kinematics.ik.base import make_ik_solver
-    from smarthand.kinematics.spatial_ik import make_spatial_ik_solver
+    if method == "anfis":
+        spatial = [name for name in fingers if scenario.fingers[name].spatial]
+        if spatial:
+            raise SmarthandError(
+                f"--ik anfis is not available on a hand's fingers yet ({spatial[0]!r} is a spatial chain); use newton, "
+                "analytic or ga"
+            )
+        return
+    from smarthand.kinematics.finger_ik import make_finger_ik_solver
 
     for name in fingers:
-        setup = scenario.fingers[name]
         try:
-            (make_spatial_ik_solver if setup.spatial else make_ik_solver)(method, setup.finger)
+            make_finger_ik_solver(method, scenario.fingers[name].finger)
         except SmarthandError as exc:
             raise SmarthandError(f"--ik {method} cannot solve finger {name!r}: {exc}") from None
 

@@ -30,7 +30,7 @@ def cmd_equations(args: argparse.Namespace) -> int:
     setup = scenario.fingers[args.finger]
     if setup.spatial:
         raise SmarthandError(
-            f"--finger {args.finger!r} of --preset {args.preset} is a spatial chain: its dynamics are computed by "
+            f"--finger {args.finger!r} is a spatial chain of a hand: its dynamics are computed by "
             "recursive algorithms (CRBA, RNEA), not derived symbolically; the equations are printed for planar fingers"
         )
     f = setup.finger

@@ -71,6 +71,7 @@ def _add_study_arguments(p: argparse.ArgumentParser) -> None:
 
 def _add_study_parsers(sub) -> None:
     from smarthand.cli.arguments import in_cli_language
+    from smarthand.cli.grasp import add_study_grasp_parser
     from smarthand.cli.study import cmd_study_robustness, cmd_study_sweep
 
     p = _command(sub, "study", help="robustness studies: Monte Carlo over perturbed plants, sweeps over gains")
@@ -112,6 +113,7 @@ def _add_study_parsers(sub) -> None:
     s.add_argument("--duration", type=float, help="motion duration [s] (default: the scenario's)")
     _add_study_arguments(s)
     s.set_defaults(func=in_cli_language(cmd_study_sweep))
+    add_study_grasp_parser(ssub)
 
 
 def _add_export_parsers(sub) -> None:
@@ -158,6 +160,7 @@ def build_parser() -> argparse.ArgumentParser:
     from smarthand.cli.arguments import in_cli_language
     from smarthand.cli.config import cmd_config_show
     from smarthand.cli.equations import cmd_equations
+    from smarthand.cli.grasp import add_grasp_parser
     from smarthand.cli.ik import cmd_ik
     from smarthand.cli.ik_benchmark import cmd_ik_benchmark
     from smarthand.cli.report import cmd_report
@@ -247,11 +250,16 @@ def build_parser() -> argparse.ArgumentParser:
     c.set_defaults(func=in_cli_language(cmd_config_show))
 
     p = _command(sub, "report", help="rebuild the interactive HTML report of an output directory, without simulating")
-    p.add_argument("directory", metavar="DIR", help="output directory of 'smarthand reproduce' or 'smarthand study'")
+    p.add_argument(
+        "directory",
+        metavar="DIR",
+        help="output directory of 'smarthand reproduce', 'smarthand study' or 'smarthand grasp'",
+    )
     p.add_argument("--out", help="HTML file to write (default: DIR/report.html)")
     p.add_argument("--force", action="store_true", help="replace the output file if it exists")
     p.set_defaults(func=in_cli_language(cmd_report, directory="DIR"))
 
+    add_grasp_parser(sub)
     _add_study_parsers(sub)
     _add_export_parsers(sub)
     return parser

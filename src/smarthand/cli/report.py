@@ -1,8 +1,8 @@
 """``smarthand report DIR``: rebuild the interactive report of an output directory, without simulating.
 
 The report itself is built by `smarthand.report.build_report`; here it is written, whole or not at all,
-through the atomic writers of `smarthand.cli.atomic` (`write_report`, which ``reproduce`` and ``study`` can
-call on their temporary directory too).
+through the atomic writers of `smarthand.cli.atomic` (`write_report`, which ``reproduce``, ``study`` and
+``grasp`` call on their temporary directory too).
 """
 
 from __future__ import annotations
@@ -48,7 +48,7 @@ def write_report(
     Parameters
     ----------
     directory : str or Path
-        An output directory of ``smarthand reproduce`` or ``smarthand study``.
+        An output directory of ``smarthand reproduce``, ``smarthand study`` or ``smarthand grasp``.
     out : str or Path, optional
         The file to write; default ``directory / "report.html"``.
     force : bool

@@ -152,8 +152,8 @@ def _hand_figures(scenario: Scenario, study: StudyResult) -> dict:
     final = {f: hand_link_points(hand, f, r.q[-1]) for f, r in runs.items()}
     paths = {f: hand_link_points(hand, f, r.q)[:, -1] for f, r in runs.items()}
     mounts = np.array([m.xyz for m in hand.mounts])
-    centre = mounts.mean(axis=0)
-    palm = mounts[np.argsort(np.arctan2(*(mounts - centre)[:, 1::-1].T))]  # the mounts in turn around their centre
+    x, y = (mounts - mounts.mean(axis=0))[:, :2].T
+    palm = mounts[np.argsort(np.arctan2(y, x))]  # the mounts in turn around their centre, in the palm's plane
     figs["fig_hand_3d.png"] = plot_hand_3d(
         initial,
         final,

@@ -65,6 +65,5 @@ def computed_torque(
         Gravity the controller's model assumes: its magnitude along -y of a planar finger's plane [m/s^2], or
         the vector in the finger's base frame (`smarthand.models.Scenario.gravity_vector`).
     """
-    gravity = (0.0, -float(g), 0.0) if np.ndim(g) == 0 else g
-    M, N = finger_mass_matrix_and_bias(finger, q, dq, gravity=gravity)
+    M, N = finger_mass_matrix_and_bias(finger, q, dq, gravity=g)
     return M @ (ddq_d - u) + N

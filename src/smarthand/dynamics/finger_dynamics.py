@@ -3,8 +3,8 @@ r"""The equations of motion of any finger, planar or spatial: one entry point fo
 A planar `Finger` (the paper's) has its Lagrangian dynamics (`smarthand.dynamics.numeric`, generated code);
 a `SpatialFinger` its recursive algorithms (`smarthand.dynamics.spatial`, CRBA and RNEA). Both give
 :math:`M(q)\ddot q + N(q, \dot q) = \tau` with :math:`N = C\dot q + G`. Gravity is passed as a 3D vector in
-the finger's base frame (`smarthand.models.Scenario.gravity_vector`); a planar finger takes it along the
--y axis of its plane only, ``(0, -g, 0)``, and refuses any other direction.
+the finger's base frame (`smarthand.models.Scenario.gravity_vector`), or as a number, a planar finger's
+``(0, -g, 0)`` (`gravity_vector`); a planar finger takes it along the y axis of its plane only.
 
 `engine_parameters` gives the flat parameter vector that the compiled engine's kernels take, with the
 matching kernel family (`smarthand.simulation.compiled.kernel_module.kernels`, ``spatial=``).
@@ -23,15 +23,35 @@ from smarthand.dynamics.spatial_codegen import spatial_parameters
 from smarthand.models.finger import Finger
 from smarthand.models.spatial import SpatialFinger
 
-__all__ = ["engine_parameters", "finger_forward_dynamics", "finger_mass_matrix", "finger_mass_matrix_and_bias"]
+__all__ = [
+    "engine_parameters",
+    "finger_forward_dynamics",
+    "finger_mass_matrix",
+    "finger_mass_matrix_and_bias",
+    "gravity_vector",
+]
+
+
+def gravity_vector(g: float | ArrayLike) -> NDArray[np.float64]:
+    """Gravity as a 3D vector in a finger's base frame: a number is a planar finger's, ``(0, -g, 0)`` [m/s^2].
+
+    Parameters
+    ----------
+    g : float or array_like of shape (3,)
+        The magnitude along -y of a planar finger's plane (the paper's convention; negative points it up), or
+        the vector itself [m/s^2].
+    """
+    if np.ndim(g) == 0:
+        return np.array([0.0, -float(g), 0.0])
+    return as_array(g, "gravity", (3,))
 
 
 def _planar_g(finger: Finger, gravity: ArrayLike) -> float:
-    g = as_array(gravity, "gravity", (3,))
-    if g[0] != 0.0 or g[2] != 0.0 or g[1] > 0.0:
+    g = gravity_vector(gravity)
+    if g[0] != 0.0 or g[2] != 0.0:
         raise SmarthandError(
-            f"`gravity` of planar finger {finger.name!r} must point along -y of its plane, (0, -g, 0) m/s^2, "
-            f"got {g.tolist()}"
+            f"`gravity` of planar finger {finger.name!r} must lie along the y axis of its plane, (0, -g, 0) "
+            f"m/s^2, got {g.tolist()}"
         )
     return float(-g[1])
 
@@ -60,11 +80,11 @@ def finger_mass_matrix_and_bias(
     finger : Finger or SpatialFinger
     q, dq : array_like, shape (n,)
         Joint angles [rad] and rates [rad/s].
-    gravity : array_like, shape (3,)
-        Gravity in the finger's base frame [m/s^2].
+    gravity : float or array_like of shape (3,)
+        Gravity in the finger's base frame [m/s^2] (`gravity_vector`).
     """
     if isinstance(finger, SpatialFinger):
-        return spatial_mass_matrix_and_bias(finger, q, dq, gravity=gravity)
+        return spatial_mass_matrix_and_bias(finger, q, dq, gravity=gravity_vector(gravity))
     return numeric.mass_matrix_and_bias(finger, q, dq, g=_planar_g(finger, gravity))
 
 
@@ -80,11 +100,11 @@ def finger_forward_dynamics(
         Joint angles [rad] and rates [rad/s].
     tau : array_like, shape (n,)
         Joint torques [N m].
-    gravity : array_like, shape (3,)
-        Gravity in the finger's base frame [m/s^2].
+    gravity : float or array_like of shape (3,)
+        Gravity in the finger's base frame [m/s^2] (`gravity_vector`).
     """
     if isinstance(finger, SpatialFinger):
-        return spatial_forward_dynamics(finger, q, dq, tau, gravity=gravity)
+        return spatial_forward_dynamics(finger, q, dq, tau, gravity=gravity_vector(gravity))
     return numeric.forward_dynamics(finger, q, dq, tau, g=_planar_g(finger, gravity))
 
 
@@ -94,8 +114,8 @@ def engine_parameters(finger: Finger | SpatialFinger, gravity: ArrayLike) -> NDA
     Parameters
     ----------
     finger : Finger or SpatialFinger
-    gravity : array_like, shape (3,)
-        Gravity in the finger's base frame [m/s^2].
+    gravity : float or array_like of shape (3,)
+        Gravity in the finger's base frame [m/s^2] (`gravity_vector`).
 
     Returns
     -------
@@ -104,5 +124,5 @@ def engine_parameters(finger: Finger | SpatialFinger, gravity: ArrayLike) -> NDA
         spatial one (`smarthand.dynamics.spatial_codegen.spatial_parameters`).
     """
     if isinstance(finger, SpatialFinger):
-        return spatial_parameters(finger, gravity)
+        return spatial_parameters(finger, gravity_vector(gravity))
     return dynamics_parameters(finger, g=_planar_g(finger, gravity))

@@ -24,8 +24,8 @@ from numpy.typing import ArrayLike, NDArray
 from smarthand._hermite import compiled_hermite
 from smarthand._validation import SmarthandError
 from smarthand.kinematics.differential import joint_accelerations, joint_velocities
-from smarthand.kinematics.ik.base import IKResult, IKSolver, concatenate_results, make_ik_solver
-from smarthand.kinematics.spatial_ik import make_spatial_ik_solver
+from smarthand.kinematics.finger_ik import make_finger_ik_solver
+from smarthand.kinematics.ik.base import IKResult, IKSolver, concatenate_results
 from smarthand.models.finger import Finger
 from smarthand.models.spatial import SpatialFinger
 from smarthand.trajectory.cubic import CubicTrajectory
@@ -142,12 +142,7 @@ def joint_reference(
     """
     if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or grid < 2:
         raise SmarthandError(f"`grid` must be an integer >= 2 (nodes over [t0, tf]), got {grid!r}")
-    if solver is None:
-        solver = (
-            make_spatial_ik_solver(method, finger)
-            if isinstance(finger, SpatialFinger)
-            else make_ik_solver(method, finger)
-        )
+    solver = make_finger_ik_solver(method, finger) if solver is None else solver
     t = np.linspace(path.t0, path.tf, grid)
     p, v, a = path.evaluate(t)
     r = solve_path(solver, p)

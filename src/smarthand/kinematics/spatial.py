@@ -241,8 +241,7 @@ def hand_fingertip_position(hand: Hand, finger_name: str, q: ArrayLike) -> NDArr
     p : ndarray, shape (..., 3)
         [m].
     """
-    mount = hand.mount(finger_name)
-    return fingertip_position(hand.finger(finger_name), q) @ mount.rotation.T + np.asarray(mount.xyz)
+    return hand_link_points(hand, finger_name, q)[..., -1, :]
 
 
 def hand_link_points(hand: Hand, finger_name: str, q: ArrayLike) -> NDArray[np.float64]:

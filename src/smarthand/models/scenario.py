@@ -62,14 +62,19 @@ class PathSpec:
     start, end : tuple of float, shape (d,)
         Fingertip positions at ``t0`` and ``tf`` [m]: ``d = 2`` in a planar finger's plane, ``d = 3`` in a
         spatial finger's base frame.
-    start_velocity, end_velocity : tuple of float, shape (d,)
-        Fingertip velocities at ``t0`` and ``tf`` [m/s].
+    start_velocity, end_velocity : tuple of float, shape (d,), optional
+        Fingertip velocities at ``t0`` and ``tf`` [m/s]; default zero (at rest).
     """
 
     start: tuple[float, ...]
     end: tuple[float, ...]
-    start_velocity: tuple[float, ...] = (0.0, 0.0)
-    end_velocity: tuple[float, ...] = (0.0, 0.0)
+    start_velocity: tuple[float, ...] | None = None
+    end_velocity: tuple[float, ...] | None = None
+
+    def __post_init__(self) -> None:
+        for name in ("start_velocity", "end_velocity"):  # default: at rest, in the points' dimension
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, (0.0,) * len(self.start))
 
 
 @dataclass(frozen=True)

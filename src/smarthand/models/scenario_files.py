@@ -114,6 +114,11 @@ def _read_bounded(path: Path) -> bytes:
     return data
 
 
+def _urdf_file(urdf: str, directory: Path | None) -> Path:
+    """Where a ``hand.urdf`` is: as given if absolute, else relative to `directory` (the scenario file's)."""
+    return Path(urdf) if directory is None or Path(urdf).is_absolute() else Path(directory) / urdf
+
+
 def _hand(table: Any, directory: Path | None) -> HandPreset:
     """The hand preset of a ``[hand]`` table, with its geometry from ``urdf`` and its ``orientation`` if given."""
     if not isinstance(table, dict):
@@ -133,26 +138,35 @@ def _hand(table: Any, directory: Path | None) -> HandPreset:
             raise ScenarioError([f"hand.{key}: must be a string, got {value!r}"])
     if orientation and orientation not in ORIENTATIONS:
         raise ScenarioError([f"hand.orientation: must be one of {sorted(ORIENTATIONS)} or '', got {orientation!r}"])
-    try:
-        if urdf:
-            from smarthand.models.urdf import hand_from_urdf
+    if not urdf and palm != hand.palm.name:
+        raise ScenarioError([f"hand.palm: names the palm link of hand.urdf; preset {name!r} has {hand.palm.name!r}"])
+    if urdf:
+        from smarthand.models.urdf import hand_from_urdf
 
-            file = Path(urdf) if directory is None or Path(urdf).is_absolute() else directory / urdf
-            try:
-                text = _read_bounded(file).decode("utf-8")
-            except (OSError, UnicodeDecodeError) as exc:
-                raise ScenarioError([f"hand.urdf: cannot read {urdf!r}: {getattr(exc, 'strerror', exc)}"]) from None
+        try:
+            text = _read_bounded(_urdf_file(urdf, directory)).decode("utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError([f"hand.urdf: cannot read {urdf!r}: {getattr(exc, 'strerror', exc)}"]) from None
+        try:
             hand = hand_from_urdf(text, palm, orientation=hand.orientation, g=hand.g)
-        elif palm != hand.palm.name:
+        except SmarthandError as exc:  # a palm the URDF lacks is hand.palm's fault, anything else hand.urdf's
+            message = str(exc)
+            key = "palm" if message.startswith("`palm_link`") else "urdf"
+            raise ScenarioError([f"hand.{key}: {message.replace('`palm_link` ', 'link ', 1)}"]) from None
+        shape = [(f.name, f.n_joints) for f in hand.fingers]
+        wanted = [(f.name, f.n_joints) for f in preset.hand.fingers]
+        if shape != wanted:
             raise ScenarioError(
-                [f"hand.palm: names the palm link of hand.urdf; preset {name!r} has {hand.palm.name!r}"]
+                [
+                    f"hand.urdf: the hand at link {palm!r} has fingers (name, joints) {shape}; preset {name!r} "
+                    f"needs {wanted}"
+                ]
             )
-        if orientation:
-            hand = dataclasses.replace(hand, orientation=orientation)
+    if orientation:
+        hand = dataclasses.replace(hand, orientation=orientation)
+    try:
         return HandPreset(preset.name, hand, preset.fingers)
-    except ScenarioError:
-        raise
-    except SmarthandError as exc:
+    except SmarthandError as exc:  # the preset's postures outside the URDF's limits, say
         raise ScenarioError([f"hand.{'urdf' if urdf else 'orientation'}: {exc}"]) from None
 
 
@@ -180,6 +194,10 @@ def scenario_from_mapping(data: dict[str, Any], *, directory: str | Path | None 
     """
     if isinstance(data, dict) and "hand" in data:
         hand = _hand(data["hand"], None if directory is None else Path(directory))
+        table = data["hand"]
+        if table.get("urdf"):  # recorded where it was found, so that the scenario's record rebuilds it anywhere
+            resolved = str(_urdf_file(table["urdf"], None if directory is None else Path(directory)).resolve())
+            data = {**data, "hand": {**table, "urdf": resolved}}
         return scenario_from_dict(data, hand=hand)
     return scenario_from_dict(data)
 

@@ -13,6 +13,7 @@ value, so that one bad value does not hide the others.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import difflib
 import math
 import tomllib
@@ -303,11 +304,15 @@ def _spatial_finger(ck: _Checker, name: str, f: dict[str, Any], preset: HandPres
     finger = hand.finger(name)
     n = finger.n_joints
     q0, dq0, ik, path = _motion(ck, where, f, n, 3)
+    if ik == "anfis":
+        ck.fail(
+            f"{where}.ik",
+            "the ANFIS inverse kinematics is not available in a hand's scenario yet ([ik.anfis] holds the planar "
+            "network's options); use 'newton', 'analytic' or 'ga'",
+        )
     if len(ck.errors) > n_errors:
         return n, None
-    # gravity points along world -z; in the finger's base frame through the hand's orientation and the mount
-    down = hand.mount(name).rotation.T @ hand.rotation.T @ np.array([0.0, 0.0, -1.0])
-    direction = tuple(float(v) for v in down)
+    direction = tuple(float(v) for v in hand.finger_down(name))  # world -z in the finger's base frame
     return n, FingerSetup(finger=finger, path=path, initial_q=q0, initial_dq=dq0, ik=ik, gravity_direction=direction)
 
 
@@ -582,5 +587,5 @@ def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) 
         object_center=center,
         conditions=conditions,
         raw=raw,
-        hand=None if hand is None else hand.hand,
+        hand=None if hand is None else dataclasses.replace(hand.hand, g=gravity),  # one gravity: simulation.gravity
     )

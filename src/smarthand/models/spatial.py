@@ -548,3 +548,17 @@ class Hand:
             [m/s^2], the ``gravity`` argument of `smarthand.dynamics.spatial`'s functions for that finger.
         """
         return self.mount(name).rotation.T @ self.gravity
+
+    def finger_down(self, name: str) -> NDArray[np.float64]:
+        r"""The unit vector of gravity in the base frame of finger `name`, :math:`R_\mathrm{mount}^T R^T (0, 0, -1)`.
+
+        Parameters
+        ----------
+        name : str
+
+        Returns
+        -------
+        down : ndarray, shape (3,)
+            Whatever `g` is (0 included).
+        """
+        return self.mount(name).rotation.T @ (self.rotation.T @ np.array([0.0, 0.0, -1.0]))

@@ -50,7 +50,15 @@ from smarthand.models.spatial import (
     rpy_matrix,
 )
 
-__all__ = ["URDF_EFFORT", "URDF_VELOCITY", "finger_from_urdf", "finger_to_urdf", "hand_from_urdf", "hand_to_urdf"]
+__all__ = [
+    "URDF_EFFORT",
+    "URDF_VELOCITY",
+    "finger_from_urdf",
+    "finger_to_urdf",
+    "hand_from_urdf",
+    "hand_to_urdf",
+    "mimic_joints",
+]
 
 #: The ``effort`` written in every ``<limit>`` [N m]: URDF requires one; smarthand's models carry none.
 URDF_EFFORT = 10.0
@@ -85,8 +93,24 @@ def _fixed(robot: ET.Element, name: str, parent: str, child: str, xyz, rpy=(0.0,
     _origin(el, xyz, rpy)
 
 
-def _mimics(finger: SpatialFinger) -> list[tuple[str, float] | None]:
-    """For each joint, ``None`` (a driver: its angle is an independent coordinate) or ``(driver, multiplier)``."""
+def mimic_joints(finger: SpatialFinger) -> list[tuple[str, float] | None]:
+    """The coupling q = S theta as mimic relations (URDF's ``<mimic>``, MuJoCo's joint equalities).
+
+    Parameters
+    ----------
+    finger : SpatialFinger
+
+    Returns
+    -------
+    list
+        For each joint, ``None`` (a driver: its angle is an independent coordinate) or ``(driver, multiplier)``,
+        the joint following ``multiplier`` times the driver's angle.
+
+    Raises
+    ------
+    SmarthandError
+        If the coupling is not of that form (one line saying why).
+    """
     S = finger.coupling_matrix
     n, k = S.shape
     drivers: list[int] = []
@@ -133,7 +157,7 @@ def _generated_names(finger: SpatialFinger, *, mounted: bool) -> tuple[str, str,
 
 def _write_chain(robot: ET.Element, finger: SpatialFinger, base: str) -> None:
     _, tip_link, _, tip_joint = _generated_names(finger, mounted=False)
-    mimics = _mimics(finger)
+    mimics = mimic_joints(finger)
     parent = base
     for joint, link, mimic in zip(finger.joints, finger.links, mimics):
         el = ET.SubElement(robot, "joint", name=joint.name, type="revolute")
@@ -255,6 +279,11 @@ def _chains(robot, palm_link: str) -> list[list]:
     parents: dict[str, object] = {}
     children: dict[str, list] = {}
     for joint in robot.joints:
+        for role in ("parent", "child"):
+            if getattr(joint, role) not in links:
+                raise SmarthandError(
+                    f"joint {joint.name!r} names {role} link {getattr(joint, role)!r}, which the URDF does not have"
+                )
         if joint.child in parents:
             raise SmarthandError(
                 f"link {joint.child!r} is the child of joints {parents[joint.child].name!r} and {joint.name!r}: "

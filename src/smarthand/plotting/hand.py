@@ -35,7 +35,7 @@ def plot_hand_tracking(results: Mapping[str, SimulationResult], *, title: str) -
     height = 2.3 * rows + 1.0  # [in]
     fig = Figure(figsize=(11, height))
     fig.subplots_adjust(left=0.075, right=0.985, bottom=0.55 / height, top=1 - 0.75 / height, wspace=0.22, hspace=0.45)
-    axes = np.atleast_2d(fig.subplots(rows, 2, squeeze=False))
+    axes = fig.subplots(rows, 2, squeeze=False)
     deg = np.degrees
     for (ax_e, ax_q), (finger, res) in zip(axes, results.items()):
         for j in range(res.q.shape[1]):

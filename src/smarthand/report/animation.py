@@ -11,6 +11,8 @@ The animation is built in two steps so that a spatial hand plugs in beside the p
    displayed instant. Traces are built by the function registered for the points' dimension in
    `_TRACES`: ``go.Scatter`` in equal-scale axes for ``d = 2``, ``go.Scatter3d`` in a scene per panel for
    ``d = 3`` (to scale, seen through one camera: `HAND_CAMERA` for a hand, whose palm `palm_outline` draws).
+   Other moving things (a grasp's object and its contact forces) are `MovingShape` polylines, drawn in the
+   panels named for them and moved by the same frames.
 
 The frames are replayed by the report's own controls (play/pause, a time slider) through
 ``Plotly.animate(..., {mode: "immediate", frame: {duration: 0, redraw: false}})``; 3-D scenes need
@@ -34,9 +36,12 @@ from smarthand.models.spatial import Hand
 __all__ = [
     "FINGER_COLORS",
     "LinkMotion",
+    "MovingShape",
     "animation_figure",
+    "arrow_points",
     "HAND_CAMERA",
     "frame_indices",
+    "object_outline",
     "palm_outline",
     "planar_link_motion",
     "spatial_link_motion",
@@ -50,7 +55,7 @@ DEFAULT_FRAMES = 201
 #: Plotly scene camera for a hand drawn in its hand frame (x distal, z out of the palm, y toward the little
 #: finger): palm up, seen from above the wrist and a little from the thumb's side, as one sees one's own right
 #: hand: the fingers side by side, curling up toward the viewer, the thumb in front on the right.
-HAND_CAMERA = dict(up=dict(x=0.0, y=0.0, z=1.0), eye=dict(x=-1.4, y=-0.5, z=0.95), center=dict(x=0.0, y=0.0, z=-0.12))
+HAND_CAMERA = dict(up=dict(x=0.0, y=0.0, z=1.0), eye=dict(x=-1.5, y=-0.55, z=1.0), center=dict(x=0.0, y=0.0, z=-0.12))
 
 
 @dataclass(frozen=True, eq=False)
@@ -88,6 +93,70 @@ class LinkMotion:
     def dimension(self) -> int:
         """Number of coordinates ``d`` of each point (2 or 3)."""
         return int(self.desired.shape[2])
+
+
+@dataclass(frozen=True, eq=False)
+class MovingShape:
+    """A planar polyline over time, drawn beside the chains and moved by the same frames (an object, an arrow).
+
+    Attributes
+    ----------
+    name : str
+        Its name in the legend and on hover.
+    t : ndarray, shape (T,)
+        The displayed instants [s] (those of the chains).
+    points : ndarray, shape (T, p, 2)
+        Its ``p`` vertices at each instant [m]; NaN breaks the line (several arrows in one shape).
+    color : str
+        Its colour.
+    fill : bool
+        Whether it is a filled polygon (``fill="toself"``) rather than a line.
+    width : float
+        Its line width [px].
+    """
+
+    name: str
+    t: NDArray[np.float64]
+    points: NDArray[np.float64]
+    color: str = "#1f77b4"
+    fill: bool = False
+    width: float = 2.0
+
+    def __post_init__(self) -> None:
+        t, p = np.asarray(self.t, dtype=float), np.asarray(self.points, dtype=float)
+        if t.ndim != 1 or p.ndim != 3 or p.shape[0] != t.shape[0] or p.shape[2] != 2:
+            raise SmarthandError(f"`points` must have shape (T, p, 2) with T = len(t) = {t.shape}; got {p.shape}")
+        object.__setattr__(self, "t", t)
+        object.__setattr__(self, "points", p)
+
+    def trace(self, i: int) -> dict:
+        """The keyword arguments of the ``go.Scatter`` drawing instant `i` (NaN as null: a break).
+
+        Parameters
+        ----------
+        i : int
+            The instant's index in `t`.
+
+        Returns
+        -------
+        dict
+            ``x`` and ``y``, lists [m].
+        """
+        xy = np.round(self.points[i], 6)
+        x, y = ([None if np.isnan(v) else float(v) for v in xy[:, j]] for j in (0, 1))
+        return dict(x=x, y=y)
+
+    def style(self) -> dict:
+        """The constant keyword arguments of its ``go.Scatter`` (mode, line, fill, name).
+
+        Returns
+        -------
+        dict
+        """
+        style = dict(mode="lines", line=dict(color=self.color, width=self.width), name=self.name, hoverinfo="name")
+        if self.fill:
+            style.update(fill="toself", fillcolor=self.color, opacity=0.55, line=dict(color=self.color, width=1))
+        return style
 
 
 def frame_indices(m: int, frames: int = DEFAULT_FRAMES) -> NDArray[np.intp]:
@@ -174,6 +243,56 @@ def palm_outline(hand: Hand) -> NDArray[np.float64]:
     return np.concatenate([xyz, xyz[:1]])
 
 
+def object_outline(shape: str, size: float) -> NDArray[np.float64]:
+    """A grasped object's outline in its plane, about its centre: a square of side `size`, else a circle.
+
+    Parameters
+    ----------
+    shape : str
+        ``"square"`` or ``"box"`` (a cube: a square), ``"cylinder"`` (its axis out of the plane) or ``"sphere"``
+        (a circle).
+    size : float
+        The edge or diameter [m].
+
+    Returns
+    -------
+    ndarray, shape (p, 2)
+        The closed outline (the first vertex repeated) [m].
+    """
+    h = 0.5 * size
+    if shape in ("square", "box"):
+        return np.array([[-h, -h], [h, -h], [h, h], [-h, h], [-h, -h]])
+    a = np.linspace(0.0, 2 * np.pi, 33)
+    return h * np.stack([np.cos(a), np.sin(a)], axis=-1)
+
+
+def arrow_points(heads: NDArray[np.float64], vectors: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Arrows as one polyline per instant: for each, the shaft to its head and the two barbs, NaN between.
+
+    Parameters
+    ----------
+    heads : ndarray, shape (T, k, 2)
+        Where each of the ``k`` arrows points [m].
+    vectors : ndarray, shape (T, k, 2)
+        Each arrow, tail to head [m]; a zero vector is not drawn (NaN).
+
+    Returns
+    -------
+    ndarray, shape (T, 7 k, 2)
+        Per arrow: tail, head, barb, NaN, head, barb, NaN (the barbs a quarter of the length, 25 degrees off).
+    """
+    heads, vectors = np.asarray(heads, dtype=float), np.asarray(vectors, dtype=float)
+    tails = heads - vectors
+    c, s = np.cos(np.radians(25.0)), np.sin(np.radians(25.0))
+    back = -0.25 * vectors
+    left = heads + np.stack([c * back[..., 0] - s * back[..., 1], s * back[..., 0] + c * back[..., 1]], axis=-1)
+    right = heads + np.stack([c * back[..., 0] + s * back[..., 1], -s * back[..., 0] + c * back[..., 1]], axis=-1)
+    gap = np.full_like(heads, np.nan)
+    out = np.stack([tails, heads, left, gap, heads, right, gap], axis=2)  # (T, k, 7, 2)
+    out[np.linalg.norm(vectors, axis=-1) == 0.0] = np.nan
+    return out.reshape(heads.shape[0], -1, 2)
+
+
 def _color(name: str, i: int) -> str:
     return FINGER_COLORS.get(name, _CYCLE[i % len(_CYCLE)])
 
@@ -198,7 +317,7 @@ def _spatial_traces(motion: LinkMotion, which: str, *, ghost: bool, color: str, 
     hover = f"{motion.name} ({which})<br>x = %{{x:.4f}} m<br>y = %{{y:.4f}} m<br>z = %{{z:.4f}} m<extra>{panel}</extra>"
     style = dict(
         mode="lines+markers",
-        line=dict(color=color, width=3 if ghost else 7),
+        line=dict(color=color, width=3 if ghost else 7, dash="dot" if ghost else "solid"),
         marker=dict(size=2 if ghost else 4, color=color),
         opacity=0.35 if ghost else 1.0,
     )
@@ -217,6 +336,7 @@ def animation_figure(
     obstacles: Sequence[dict] = (),
     outlines: Sequence[NDArray[np.float64]] = (),
     camera: Mapping | None = None,
+    bodies: Mapping[str, Sequence[MovingShape]] | None = None,
     height: int = 460,
 ):
     """A figure replaying chains side by side: the desired motion, then one panel per entry of `panels`.
@@ -238,6 +358,9 @@ def animation_figure(
     camera : mapping, optional
         The camera of every 3-D scene (Plotly's ``scene.camera``: ``eye``, ``up``, ``center``; `HAND_CAMERA`
         for a hand in its hand frame); default Plotly's. Ignored for ``d = 2``.
+    bodies : mapping of str to sequence of MovingShape, optional
+        Per panel title (`desired_title` or a key of `panels`), moving polylines drawn over its chains (a
+        grasp's object, its contact forces), sharing the chains' instants; planar (``d = 2``) only.
     height : int
         Figure height [px].
 
@@ -245,8 +368,8 @@ def animation_figure(
     -------
     plotly.graph_objects.Figure
         With one frame per instant, named ``"0"``, ``"1"``, ...; ``layout.meta`` holds ``times`` (the instants
-        [s]), ``animated`` (the indices of the traces the frames move) and ``redraw`` (whether a frame must be
-        redrawn: true for 3-D).
+        [s]), ``animated`` (the indices of the traces the frames move: the chains', then the bodies') and
+        ``redraw`` (whether a frame must be redrawn: true for 3-D).
     """
     import plotly.graph_objects as go
     from plotly.subplots import make_subplots
@@ -262,6 +385,18 @@ def animation_figure(
                     f"`panels` must share the instants and dimension of the first motion; {title!r} {m.name!r} "
                     f"has {m.t.shape[0]} instants in {m.dimension} dimensions, expected {t.shape[0]} in {d}"
                 )
+    moving: list[tuple[int, MovingShape]] = []
+    for title, shapes in (bodies or {}).items():
+        cols = [desired_title, *panels]
+        if title not in cols:
+            raise SmarthandError(f"`bodies` must be keyed by panel titles, one of {cols}; got {title!r}")
+        for shape in shapes:
+            if d != 2 or shape.t.shape != t.shape or not np.allclose(shape.t, t):
+                raise SmarthandError(
+                    f"`bodies` must be planar and share the chains' {t.shape[0]} instants; {shape.name!r} has "
+                    f"{shape.t.shape[0]} instants, the chains {d} dimensions"
+                )
+            moving.append((cols.index(title) + 1, shape))
     build, trace_type, subplot, redraw = _TRACES[d]
     Trace = getattr(go, trace_type)
     coords = ("x", "y", "z")[:d]
@@ -289,8 +424,14 @@ def animation_figure(
         legend = m.name not in shown and not ghost
         shown.add(m.name)
         fig.add_trace(Trace(name=m.name, legendgroup=m.name, showlegend=legend, **kw), row=1, col=col)
+    for col, shape in moving:
+        legend = shape.name not in shown
+        shown.add(shape.name)
+        fig.add_trace(
+            go.Scatter(**shape.trace(0), **shape.style(), legendgroup=shape.name, showlegend=legend), row=1, col=col
+        )
     # static fingertip paths behind the chains (desired: grey; actual: the finger's colour), then the outlines
-    animated = list(range(len(layout_of)))
+    animated = list(range(len(layout_of) + len(moving)))
     outlines = [np.asarray(o, dtype=float) for o in outlines]
     for o in outlines:
         if o.ndim != 2 or o.shape[1] != d:
@@ -326,7 +467,9 @@ def animation_figure(
                 col=col,
             )
     pts = np.concatenate([np.concatenate([m.desired, m.actual]).reshape(-1, d) for _, m, _, _ in layout_of] + outlines)
-    lo, hi = pts.min(0), pts.max(0)
+    # a body counts where it starts: an object that falls leaves the view rather than shrinking the fingers
+    pts = np.concatenate([pts, *(shape.points[0] for _, shape in moving)])
+    lo, hi = np.nanmin(pts, 0), np.nanmax(pts, 0)
     pad = 0.08 * float((hi - lo).max())
     ranges = [[float(lo[j] - pad), float(hi[j] + pad)] for j in range(d)]
     for col in range(1, len(titles) + 1):
@@ -363,6 +506,7 @@ def animation_figure(
             )
             for _, m, which, ghost in layout_of
         ]
+        data += [go.Scatter(**shape.trace(i)) for _, shape in moving]
         frames.append(go.Frame(name=str(i), data=data, traces=animated))
     fig.frames = frames
     fig.update_layout(

@@ -15,13 +15,17 @@ from pathlib import Path
 import numpy as np
 
 from smarthand._validation import SmarthandError
+from smarthand.models.mjcf import scenario_hand
 from smarthand.report import figures as F
 from smarthand.report import sections as S
 from smarthand.report.animation import (
     DEFAULT_FRAMES,
     HAND_CAMERA,
+    MovingShape,
     animation_figure,
+    arrow_points,
     frame_indices,
+    object_outline,
     palm_outline,
     planar_link_motion,
     spatial_link_motion,
@@ -244,6 +248,105 @@ def _reproduce(page: _Page, output: OutputDirectory, *, max_points: int, frames:
     return notes
 
 
+def _grasp_animation(page: _Page, output: OutputDirectory, frames: int) -> tuple[str, str | None]:
+    """A grasp's animation: the planar fingers, the object moving with its recorded centre, the contact forces.
+
+    The object's centre and the net force are recorded in the world frame; the fingers' plane is the hand frame
+    of `scenario_hand` (world <- hand: its rotation, the palm at the origin), so both are rotated into it.
+    """
+    sc, series, record = output.scenario, output.grasp, output.record
+    if sc is None:
+        return "", f"no animation: the scenario could not be rebuilt from the record ({output.scenario_problem})"
+    if sc.hand is not None:
+        return "", "no animation: a hand's grasp is not drawn yet (only the paper's planar fingers)"
+    missing = [f for f in series.fingers if f not in sc.fingers]
+    if missing:
+        return "", f"no animation: the grasp names finger {missing[0]!r}, which the scenario lacks"
+    idx = frame_indices(series.t.shape[0], frames)
+    t = series.t[idx]
+    motions = [
+        planar_link_motion(sc.fingers[f].finger, t, series.q_des[i][idx], series.q[i][idx])
+        for i, f in enumerate(series.fingers)
+    ]
+    R = scenario_hand(sc).rotation  # world <- hand; row vectors: p_hand = p_world @ R
+    centre = (series.object_position[idx] @ R)[:, :2]
+    net = (series.net_force[idx] @ R)[:, :2]
+    args = record.get("arguments") or {}
+    shape = str(args.get("object") or "square")
+    size = float(args.get("size") or sc.object_side)
+    obj = MovingShape("object", t, centre[:, None, :] + object_outline(shape, size)[None], color="#1f77b4", fill=True)
+    # the normal forces press on the pads along the pinch axis (x), toward the object; drawn so that the largest
+    # is as long as the object, and the net contact force so that the weight is
+    peak = float(series.normal_force.max())
+    scale = size / peak if peak > 0 else 0.0
+    tips = np.stack([m.actual[:, -1, :] for m in motions], axis=1)  # (T, f, 2)
+    inward = np.sign(centre[:, None, 0] - tips[..., 0])
+    normal = np.zeros_like(tips)
+    normal[..., 0] = inward * scale * series.normal_force[:, idx].T
+    weight = float(record.get("weight_N") or 0.0)
+    net_scale = size / weight if weight > 0 else scale
+    arrows = [
+        MovingShape("normal forces", t, arrow_points(tips, normal), color="#d62728", width=2.5),
+        MovingShape(
+            "net contact force", t, arrow_points(centre[:, None] + net_scale * net[:, None], net_scale * net[:, None]),
+            color="#111111", width=2.5,
+        ),
+    ]  # fmt: skip
+    controller = str(record.get("controller", ""))
+    label = f"actual: {F.CONTROLLER_LABELS.get(controller, controller)} approach, then the contact law"
+    try:
+        fig = animation_figure(
+            {label: motions},
+            desired_title="approach reference",
+            bodies={"approach reference": [obj], label: [obj, *arrows]},
+            height=560,
+        )
+    except SmarthandError as exc:
+        return "", f"no animation: {exc}"
+    mm = 1e3 * scale
+    body = (
+        '<p class="lead">The fingers follow the recorded joint angles (forward kinematics of grasp.csv; nothing '
+        "simulated), the object its recorded centre (its rotation is not recorded: drawn upright). Left: the "
+        "approach reference; right: the actual motion, its reference dotted behind. Red arrows: the normal forces "
+        f"on the object at the fingertips, along the pinch axis ({mm:.3g} mm per N); black: the net contact force "
+        f"on the object at its centre ({1e3 * net_scale:.3g} mm per N: the weight as long as the object). "
+        "It appears when the support is removed and balances the weight while the object is held.</p>"
+        + page.animation("fig-animation", fig)
+    )
+    return body, None
+
+
+def _grasp(page: _Page, output: OutputDirectory, *, max_points: int, frames: int) -> list[str]:
+    notes = []
+    record, series = output.record, output.grasp
+    switches = {
+        f: [(float(s["t_s"]), str(s["phase"])) for s in sw if isinstance(s, dict)]
+        for f, sw in (record.get("switches") or {}).items()
+    }
+    fig = F.grasp_figure(
+        series,
+        release_time=float(record.get("release_time_s", 0.0)),
+        switches=switches,
+        weight=record.get("weight_N"),
+        max_points=max_points,
+    )
+    lead = (
+        '<p class="lead">Shaded: the approach, until the first finger touches; dashed green: each finger\'s switch '
+        "to contact; solid grey: the support removed. From grasp.csv, every control period (thinned for display).</p>"
+    )
+    page.section(
+        "glance", "At a glance: the grasp", S.grasp_headline_html(record) + lead + page.figure("fig-grasp", fig)
+    )
+    body, note = _grasp_animation(page, output, frames)
+    if note is None:
+        page.section("animation", "The fingers, the object and the contact forces in motion", body)
+    else:
+        notes.append(note)
+    page.section("metrics", "Metrics", S.grasp_metrics_html(record))
+    page.section("checks", "The grasp and its plant", S.grasp_plant_html(record))
+    return notes
+
+
 def _axis(arguments: dict, flag: str, results: dict) -> tuple[str, list[float]]:
     name = str(arguments.get(flag, "")).partition("=")[0].strip()
     values = results.get(name)
@@ -319,12 +422,14 @@ def render_report(
     """
     plotly = require_plotly()
     page = _Page()
-    notes = (
-        _reproduce(page, output, max_points=max_points, frames=frames)
-        if output.kind == "reproduce"
-        else _study(page, output)
-    )
-    page.section("scenario", "Scenario", S.scenario_html(output.record))
+    if output.kind == "reproduce":
+        notes = _reproduce(page, output, max_points=max_points, frames=frames)
+    elif output.kind == "grasp":
+        notes = _grasp(page, output, max_points=max_points, frames=frames)
+    else:
+        notes = _study(page, output)
+    hand = None if output.scenario is None else output.scenario.hand
+    page.section("scenario", "Scenario", S.scenario_html(output.record, hand=hand))
     page.section(
         "provenance", "Provenance", S.provenance_html(output.record, report_versions={"Plotly": plotly.__version__})
     )
@@ -332,13 +437,18 @@ def render_report(
         "reproduce": "the paper's study (smarthand reproduce)",
         "robustness": "a robustness study",
         "sweep": "a gain sweep",
+        "grasp": "a grasp in MuJoCo (smarthand grasp)",
     }[output.kind]
     title = f"smarthand report: {output.name if name is None else name}"
     sim = (output.record.get("scenario") or {}).get("simulation", {})
     sub = [what, f"smarthand {output.record.get('smarthand_version', '?')}"]
     if output.runs:
         sub.append(f"{len(output.runs)} runs")
-    if "t0" in sim and "tf" in sim:
+    if output.grasp is not None:
+        mujoco = output.record.get("mujoco") or {}
+        sub.append(f"{output.grasp.t[0]:g}-{output.grasp.t[-1]:g} s")
+        sub.append(f"MuJoCo {mujoco.get('integrator', '?')} step {mujoco.get('dt', '?')} s")
+    elif "t0" in sim and "tf" in sim:
         sub.append(f"horizon {sim['t0']:g}-{sim['tf']:g} s")
     engine = (output.record.get("checks") or {}).get("engine")
     if isinstance(engine, dict):
@@ -364,7 +474,7 @@ def build_report(directory: str | Path, *, max_points: int = F.MAX_POINTS, frame
     Parameters
     ----------
     directory : str or Path
-        An output directory of ``smarthand reproduce`` or ``smarthand study``.
+        An output directory of ``smarthand reproduce``, ``smarthand study`` or ``smarthand grasp``.
     max_points : int
         Largest number of displayed samples per curve.
     frames : int

@@ -16,7 +16,7 @@ from smarthand.kinematics.forward import forward_kinematics
 from smarthand.kinematics.workspace import workspace_boundary
 from smarthand.models.scenario import Scenario
 from smarthand.report.animation import FINGER_COLORS
-from smarthand.report.reading import RunSeries
+from smarthand.report.reading import GraspSeries, RunSeries
 
 __all__ = [
     "CONTROLLER_COLORS",
@@ -24,6 +24,7 @@ __all__ = [
     "CONTROLLER_LABELS",
     "comparison_figure",
     "display_indices",
+    "grasp_figure",
     "object_shape",
     "sweep_figure",
     "robustness_figure",
@@ -253,6 +254,160 @@ def comparison_figure(runs: Sequence[RunSeries], *, max_points: int = MAX_POINTS
         legend=dict(orientation="h", y=1.06, x=0),
         hovermode="x unified",
     )
+    return fig
+
+
+#: Colours of a grasp's phases: the approach (shaded until the first contact), and the support's removal.
+PHASE_COLORS = {"approach": "rgba(255, 127, 14, 0.10)", "contact": "#2ca02c", "support removed": "#555"}
+
+
+def _phase_marks(
+    fig, rows: int, *, switches: Mapping[str, Sequence[tuple[float, str]]], release_time: float, t_end: float
+) -> None:
+    """Shade the approach (until the first finger's contact), a dashed line at each finger's switch, and a
+    solid line where the support was removed, in every row; the names over the top row."""
+    contacts = [ts for sw in switches.values() for ts, phase in sw if phase == "contact"]
+    first = min(contacts) if contacts else t_end
+    for row in range(1, rows + 1):
+        ref = "" if row == 1 else str(row)
+        span = dict(xref=f"x{ref}", yref=f"y{ref} domain", y0=0, y1=1)
+        fig.add_shape(
+            type="rect", x0=0.0, x1=first, fillcolor=PHASE_COLORS["approach"], line=dict(width=0), layer="below", **span
+        )
+        for sw in switches.values():
+            for ts, phase in sw[1:]:
+                color = PHASE_COLORS.get(phase, "#999")
+                fig.add_shape(type="line", x0=ts, x1=ts, line=dict(color=color, width=1, dash="dash"), **span)
+        color = PHASE_COLORS["support removed"]
+        fig.add_shape(type="line", x0=release_time, x1=release_time, line=dict(color=color, width=1.5), **span)
+    labels = [(0.5 * first, "approach", "center")]
+    labels += [(first, "contact", "left"), (release_time, "support removed", "left")]
+    for x, text, align in labels:
+        fig.add_annotation(
+            x=x,
+            y=0.98,
+            xref="x",
+            yref="y domain",
+            text=text,
+            showarrow=False,
+            yanchor="top",
+            xanchor=align,
+            xshift=4 if align == "left" else 0,
+            font=dict(size=11, color="#444"),
+        )
+
+
+def grasp_figure(
+    series: GraspSeries,
+    *,
+    release_time: float,
+    switches: Mapping[str, Sequence[tuple[float, str]]],
+    weight: float | None = None,
+    max_points: int = MAX_POINTS,
+):
+    """A grasp over time: per-finger normal and friction forces, the object's displacement, the joint errors.
+
+    Parameters
+    ----------
+    series : GraspSeries
+        The grasp's time series (``grasp.csv``).
+    release_time : float
+        When the support was removed [s].
+    switches : mapping of str to sequence of (float, str)
+        Per finger, each ``(t, phase)`` switch [s] (the record's ``switches``), the first the start.
+    weight : float, optional
+        The object's weight [N], drawn as a dotted line with the forces.
+    max_points : int
+        Largest number of displayed samples per curve.
+
+    Returns
+    -------
+    plotly.graph_objects.Figure
+        Three rows sharing the time axis [s]: forces [N] (normal solid, friction dashed, per finger), the
+        displacement from the position at the release [mm], the approach errors ``q_d - q`` [deg]; the approach
+        shaded, each finger's contact dashed, the support's removal a solid line.
+    """
+    import plotly.graph_objects as go
+    from plotly.subplots import make_subplots
+
+    idx = display_indices(series.t.shape[0], max_points)
+    t = series.t[idx].astype(np.float32)
+    fig = make_subplots(
+        rows=3,
+        cols=1,
+        shared_xaxes=True,
+        vertical_spacing=0.07,
+        subplot_titles=(
+            "contact forces on the object: normal (solid) and friction (dashed)",
+            "object displacement from its position at the support's removal",
+            "joint errors: approach reference - q",
+        ),
+    )
+    for i, finger in enumerate(series.fingers):
+        color = FINGER_COLORS.get(finger, _OTHER[i % len(_OTHER)])
+        for what, values, dash in (
+            ("normal", series.normal_force, "solid"),
+            ("friction", series.friction_force, "dash"),
+        ):
+            fig.add_trace(
+                go.Scatter(
+                    x=t,
+                    y=values[i, idx].astype(np.float32),
+                    name=f"{finger} {what}",
+                    legendgroup=finger,
+                    line=dict(color=color, dash=dash, width=2 if dash == "solid" else 1.5),
+                    hovertemplate=f"t = %{{x:.3f}} s<br>{finger} {what} = %{{y:.4g}} N<extra></extra>",
+                ),
+                row=1,
+                col=1,
+            )
+    if weight is not None:
+        fig.add_trace(
+            go.Scatter(
+                x=[float(t[0]), float(t[-1])],
+                y=[weight, weight],
+                mode="lines",
+                name="weight m g",
+                line=dict(color="black", dash="dot", width=1),
+                hovertemplate=f"m g = {weight:.4g} N<extra></extra>",
+            ),
+            row=1,
+            col=1,
+        )
+    fig.add_trace(
+        go.Scatter(
+            x=t,
+            y=(1e3 * series.displacement(release_time)[idx]).astype(np.float32),
+            name="displacement",
+            line=dict(color="#d62728", width=2),
+            hovertemplate="t = %{x:.3f} s<br>displacement = %{y:.4g} mm<extra></extra>",
+        ),
+        row=2,
+        col=1,
+    )
+    for i, finger in enumerate(series.fingers):
+        color = FINGER_COLORS.get(finger, _OTHER[i % len(_OTHER)])
+        e = series.q_des[i] - series.q[i]
+        for j in range(e.shape[1]):
+            fig.add_trace(
+                go.Scatter(
+                    x=t,
+                    y=_deg(e[idx, j]),
+                    name=f"{finger} e{j + 1}",
+                    legendgroup=finger,
+                    showlegend=False,
+                    line=dict(color=color, width=1.5, dash=("solid", "dash", "dot", "dashdot")[j % 4]),
+                    hovertemplate=f"t = %{{x:.3f}} s<br>{finger} e{j + 1} = %{{y:.4g}} deg<extra></extra>",
+                ),
+                row=3,
+                col=1,
+            )
+    _phase_marks(fig, 3, switches=switches, release_time=release_time, t_end=float(series.t[-1]))
+    fig.update_yaxes(title_text="force [N]", row=1, col=1)
+    fig.update_yaxes(title_text="displacement [mm]", row=2, col=1)
+    fig.update_yaxes(title_text="e [deg]", row=3, col=1)
+    fig.update_xaxes(title_text="t [s]", row=3, col=1)
+    fig.update_layout(height=720, hovermode="x unified", margin=dict(l=60, r=20, t=50, b=40))
     return fig
 
 

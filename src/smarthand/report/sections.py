@@ -15,12 +15,16 @@ from typing import Any
 
 import numpy as np
 
+from smarthand.models.spatial import Hand
 from smarthand.report.figures import CONTROLLER_LABELS
 from smarthand.report.reading import OutputDirectory
 
 __all__ = [
     "METRIC_HEADERS",
     "checks_html",
+    "grasp_headline_html",
+    "grasp_metrics_html",
+    "grasp_plant_html",
     "headline_html",
     "metrics_html",
     "provenance_html",
@@ -137,6 +141,168 @@ def headline_html(output: OutputDirectory) -> str:
     for w in output.record.get("warnings", []) or []:
         items.append(f'<li class="warn">warning: {_e(w)}</li>')
     return '<ul class="headline">' + "".join(items) + "</ul>"
+
+
+def _contact_times(record: Mapping[str, Any]) -> dict[str, float | None]:
+    """Per finger, when it first switched to contact [s] (None: never)."""
+    out = {}
+    for finger, switches in (record.get("switches") or {}).items():
+        times = [s.get("t_s") for s in switches if isinstance(s, dict) and s.get("phase") == "contact"]
+        out[finger] = times[0] if times else None
+    return out
+
+
+def grasp_headline_html(record: Mapping[str, Any]) -> str:
+    """What the grasp found: held or not, the displacement after the support's removal, the grip and the balance.
+
+    Parameters
+    ----------
+    record : mapping
+        ``grasp.json``.
+
+    Returns
+    -------
+    str
+        A list: whether the object is held and how far it moved in the hold window [mm] (the criterion: at most
+        1 mm); the grip set-point against the weight (the closed-form friction limit); the net force balance;
+        when each finger touched and the deepest penetration.
+    """
+    args = record.get("arguments") or {}
+    held = bool(record.get("held"))
+    moved = record.get("max_displacement_m")
+    mm = "n/a" if moved is None else f"{1e3 * float(moved):.3g}"
+    slip = record.get("slip_m")
+    obj = _e(args.get("object", "object"))
+    verdict = "held" if held else "NOT held"
+    items = [
+        f'<li class="{"good" if held else "bad"}"><b>The {obj} is {verdict}</b>: it moved <b>{mm} mm</b> in the '
+        f"{_num(record.get('hold_window_s'))} s after its support was removed at "
+        f"{_num(record.get('release_time_s'))} s (held: at most 1 mm); it fell "
+        f"{'n/a' if slip is None else f'{1e3 * float(slip):.3g}'} mm along gravity.</li>"
+    ]
+    grip, limit, weight = record.get("grip_force_N"), record.get("friction_limit_N"), record.get("weight_N")
+    margin = ""
+    if isinstance(limit, (int, float)) and isinstance(weight, (int, float)) and weight > 0:
+        margin = f" (margin {limit / weight:.3g}: {'enough' if limit >= weight else 'too little'} to hold it)"
+    fingers = len(record.get("switches") or {}) or 2
+    items.append(
+        f"<li>Grip set-point <b>{_num(grip)} N</b> per finger: the friction limit &mu; &middot; {fingers} &middot; F "
+        f"= {_num(limit)} N against the weight m g = {_num(weight)} N{margin}.</li>"
+    )
+    balance = record.get("weight_balance")
+    if balance is not None:
+        ok = float(balance) <= 0.01
+        items.append(
+            f'<li class="{"good" if ok else "bad"}">Net force balance: the contact forces on the object balance its '
+            f"weight to <b>{_num(balance, 3)}</b> (|F_net + m g| / m g, mean over the last 0.5 s of the hold; "
+            "at most 0.01 required).</li>"
+        )
+    contacts = _contact_times(record)
+    if contacts:
+        when = ", ".join(f"{_e(f)} at {_num(t)} s" if t is not None else f"{_e(f)} never" for f, t in contacts.items())
+        pen = record.get("peak_penetration_m")
+        items.append(
+            f"<li>Contact: {when}; deepest penetration {'n/a' if pen is None else f'{1e3 * float(pen):.3g}'} mm.</li>"
+        )
+    note = (record.get("mujoco") or {}).get("render_note")
+    if note:
+        items.append(f'<li class="warn">no picture: {_e(note)}</li>')
+    return '<ul class="headline">' + "".join(items) + "</ul>"
+
+
+#: The grasp record's scalars in its metrics table: key, label with unit, scale to that unit.
+GRASP_METRICS = (
+    ("held", "held (moved at most 1 mm)", None),
+    ("max_displacement_m", "largest displacement after the support's removal [mm]", 1e3),
+    ("slip_m", "fall along gravity after the removal [mm]", 1e3),
+    ("weight_N", "weight m g [N]", 1.0),
+    ("grip_force_N", "grip-force set-point per finger [N]", 1.0),
+    ("friction_limit_N", "friction limit mu sum F [N]", 1.0),
+    ("weight_balance", "net force balance |F_net + m g| / m g", 1.0),
+    ("release_time_s", "support removed at [s]", 1.0),
+    ("hold_window_s", "hold window [s]", 1.0),
+    ("peak_penetration_m", "peak penetration [mm]", 1e3),
+    ("max_coupling_error_rad", "largest coupling residual [rad]", 1.0),
+)
+
+
+def grasp_metrics_html(record: Mapping[str, Any]) -> str:
+    """A grasp's metrics: the record's scalars, each finger's contact time and peak torques.
+
+    Parameters
+    ----------
+    record : mapping
+        ``grasp.json``.
+
+    Returns
+    -------
+    str
+        Two tables: the grasp (units in the labels), then one row per finger and joint.
+    """
+    rows = []
+    for key, label, scale in GRASP_METRICS:
+        if key not in record:
+            continue
+        v = record[key]
+        text = _num(v, 6) if scale is None or v is None else _num(float(v) * scale, 6)
+        if key == "held":
+            text = f'<span class="{"good" if v else "bad"}">{text}</span>'
+        rows.append([_e(label), text])
+    parts = [_table(["", "value"], rows, cls="metrics")]
+    contacts = _contact_times(record)
+    rows = []
+    for finger, taus in (record.get("peak_torques_Nm") or {}).items():
+        for j, tau in enumerate(taus):
+            rows.append([_e(finger), f"q{j + 1}", _num(tau, 4), _num(contacts.get(finger)) if j == 0 else ""])
+    if rows:
+        parts.append(
+            "<h3>Fingers</h3>" + _table(["finger", "joint", "peak |tau| [N m]", "contact at [s]"], rows, cls="metrics")
+        )
+    return "".join(parts)
+
+
+def grasp_plant_html(record: Mapping[str, Any]) -> str:
+    """The grasp's set-up and its plant: the object, the grip, the approach law and MuJoCo's settings.
+
+    Parameters
+    ----------
+    record : mapping
+        ``grasp.json``.
+
+    Returns
+    -------
+    str
+    """
+    args = record.get("arguments") or {}
+    size = args.get("size")
+    side = ((record.get("scenario") or {}).get("figures") or {}).get("object_side")
+    rows = [
+        ["object", _e(args.get("object", "?"))],
+        ["edge or diameter [m]", _num(size) if size is not None else f"{_num(side)} (the scenario's square side)"],
+        ["mass [kg]", _num(args.get("mass"))],
+        ["friction coefficient", _num(args.get("friction"))],
+        ["grasp", _e(args.get("grasp", "?"))],
+        ["approach law", _e(_label(str(record.get("controller", args.get("controller", "?")))))],
+        ["grip-force set-point per finger [N]", _num(record.get("grip_force_N"))],
+        ["simulated time [s]", _num(args.get("duration"))],
+        ["phases", _e(", ".join(record.get("phases") or []))],
+    ]
+    parts = [
+        "<h3>The grasp</h3><p>The object starts on a support (a weld) at the scenario's square; the fingers "
+        "approach it, switch to the contact law on the measured normal force, and hold it after the support is "
+        "removed. The scenario's horizon below is that of the paper's motion; the grasp ran for the simulated "
+        "time here.</p>" + _table(["", "value"], rows)
+    ]
+    mujoco = record.get("mujoco")
+    if isinstance(mujoco, dict):
+        parts.append(
+            "<h3>MuJoCo</h3>"
+            + _table(
+                ["", "value"],
+                [[_e(k.replace("_", " ")), _num(v) if not isinstance(v, str) else _e(v)] for k, v in mujoco.items()],
+            )
+        )
+    return "".join(parts)
 
 
 def metrics_html(record: Mapping[str, Any]) -> str:
@@ -280,13 +446,38 @@ def _deg_limits(limits: Any) -> str:
     return ", ".join(f"[{_num(a)}, {_num(b)}]" for a, b in limits)
 
 
-def scenario_html(record: Mapping[str, Any]) -> str:
+def _hand_rows(hand: Hand, fingers: Mapping[str, Any]) -> list[list[str]]:
+    """The fingers table of a hand: each chain's segments, masses, limits and mount, with its recorded path."""
+    rows = []
+    for finger, mount in zip(hand.fingers, hand.mounts):
+        # segment lengths: joint origin to joint origin, then to the tip (the joints' placements)
+        segments = [math.hypot(*j.xyz) for j in finger.joints[1:]] + [math.hypot(*finger.tip)]
+        traj = (fingers.get(finger.name) or {}).get("trajectory", {})
+        rows.append(
+            [
+                _e(finger.name),
+                str(finger.n_joints),
+                ", ".join(_num(v) for v in segments),
+                ", ".join(_num(link.mass) for link in finger.links),
+                _deg_limits(np.degrees(finger.limits_array)),
+                f"({_point(mount.xyz)})",
+                f"({_point(traj.get('start', []))}) → ({_point(traj.get('end', []))})",
+                _e((fingers.get(finger.name) or {}).get("ik", "")),
+            ]
+        )
+    return rows
+
+
+def scenario_html(record: Mapping[str, Any], *, hand: Hand | None = None) -> str:
     """The scenario the command ran: the fingers and their motion, the controllers, the conditions, in full.
 
     Parameters
     ----------
     record : mapping
         A command's record, with its ``scenario`` entry (the merged scenario mapping, as run).
+    hand : Hand, optional
+        The scenario's hand, rebuilt from the record (``Scenario.hand``): its fingers' geometry, masses,
+        limits and mounts are the preset's, not in the record's mapping, so they are read from it.
 
     Returns
     -------
@@ -298,13 +489,42 @@ def scenario_html(record: Mapping[str, Any]) -> str:
         return "<p>The record holds no scenario.</p>"
     parts = []
     sim = sc.get("simulation", {})
+    if hand is None:
+        gravity = f"gravity {_num(sim.get('gravity'))} m/s<sup>2</sup> along -y"
+    else:
+        gravity = (
+            f"gravity {_num(hand.g)} m/s<sup>2</sup> along the world's -z, ({_point(hand.gravity)}) "
+            "m/s<sup>2</sup> in the hand frame"
+        )
     parts.append(
         "<p>Horizon "
         + f"{_num(sim.get('t0'))}–{_num(sim.get('tf'))} s, outputs every {_num(sim.get('dt_out'))} s, "
-        + f"gravity {_num(sim.get('gravity'))} m/s<sup>2</sup> along -y.</p>"
+        + f"{gravity}.</p>"
     )
+    if hand is not None:
+        preset = (sc.get("hand") or {}).get("preset", "")
+        n = sum(f.n_joints for f in hand.fingers)
+        parts.append(
+            f"<h3>Hand</h3><p>Hand {_e(hand.name)}{f' (preset {_e(preset)})' if preset else ''}: "
+            f"{len(hand.fingers)} fingers, {n} joints, mounted on the palm {_e(hand.palm.name)} (positions in "
+            "the hand frame: x along the fingers, z out of the palm; fingertip paths in each finger's base "
+            "frame).</p>"
+            + _table(
+                [
+                    "finger",
+                    "joints",
+                    "segments [m]",
+                    "masses [kg]",
+                    "joint limits [deg]",
+                    "mount [m]",
+                    "fingertip path [m]",
+                    "IK",
+                ],
+                _hand_rows(hand, sc.get("fingers") or {}),
+            )
+        )
     rows = []
-    for name, f in (sc.get("fingers") or {}).items():
+    for name, f in (sc.get("fingers") or {}).items() if hand is None else ():
         traj = f.get("trajectory", {})
         rows.append(
             [

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from smarthand import _limits
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.controllers import Controller, make_controller
-from smarthand.dynamics.finger_dynamics import finger_forward_dynamics
+from smarthand.dynamics.finger_dynamics import finger_forward_dynamics, gravity_vector
 from smarthand.kinematics.reference import JointReference
 from smarthand.models.conditions import Disturbance, plant_finger
 from smarthand.models.finger import Finger
@@ -137,7 +137,7 @@ def simulate(
             f"compiled engine with a step of at most "
             f"{1.0 / (_limits.MIN_STEPS_PER_DISTURBANCE_PERIOD * d.frequency):.3g} s, or a lower frequency"
         )
-    gravity = (0.0, -float(g), 0.0) if np.ndim(g) == 0 else as_array(g, "g", (3,))
+    gravity = gravity_vector(g)
     budget = _limits.MAX_ADAPTIVE_EVALUATIONS
     evaluations = [0, math.inf]  # the count, and the end of the step after which it went over the budget
 

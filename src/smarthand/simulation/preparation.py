@@ -21,16 +21,15 @@ from smarthand import _limits
 from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS
 from smarthand.control.stability import LinearizedLoop, linearized_loop
-from smarthand.kinematics.ik.base import IK_METHODS, IKSolver, make_ik_solver
+from smarthand.kinematics.finger_ik import finger_ik_methods, make_finger_ik_solver
+from smarthand.kinematics.ik.base import IK_METHODS, IKSolver
 from smarthand.kinematics.reference import JointReference, PathOutsideWorkspaceError, joint_reference
-from smarthand.kinematics.spatial_ik import SPATIAL_IK_METHODS, make_spatial_ik_solver
 from smarthand.kinematics.spatial_ik.base import knuckle
 from smarthand.kinematics.spatial_workspace import unreachable_spatial_targets
 from smarthand.kinematics.workspace import unreachable_targets
 from smarthand.models.conditions import Conditions
 from smarthand.models.scenario import FingerSetup, Scenario, ScenarioError
 from smarthand.models.scenario_files import load_scenario
-from smarthand.models.spatial import SpatialFinger
 from smarthand.simulation.grid import StepGrid
 from smarthand.trajectory.cubic import cubic_trajectory
 
@@ -78,7 +77,7 @@ def reachability_errors(
         errors.append(f"ik.hybrid: must be one of {sorted(IK_METHODS)} or 'none', got {hybrid_ik!r}")
     for name, setup in fingers.items():
         f, spec = setup.finger, setup.path
-        methods = SPATIAL_IK_METHODS if setup.spatial else IK_METHODS
+        methods = finger_ik_methods(f)
         unreachable_of = unreachable_spatial_targets if setup.spatial else unreachable_targets
         origin = knuckle(f) if setup.spatial else np.asarray(f.base)
         if setup.ik not in methods:
@@ -144,7 +143,7 @@ def validated_scenario(path: str | None = None, *, preset: str = "paper") -> Sce
     ----------
     path : str, optional
         A TOML scenario file; None: the preset alone.
-    preset : {"paper", "realistic"}
+    preset : {"paper", "realistic", "five-finger", "anatomical"}
         The scenario the file is merged over (see `smarthand.models.scenario_files.preset_mapping`).
 
     Returns
@@ -228,7 +227,7 @@ def _ik_choice(scenario: Scenario, finger_name: str, method: str | None) -> tupl
     where = f"fingers.{finger_name}.ik" if method is None else "`method`"
     setup = scenario.fingers[finger_name]
     method = setup.ik if method is None else method
-    methods = SPATIAL_IK_METHODS if setup.spatial else IK_METHODS
+    methods = finger_ik_methods(setup.finger)
     if method not in methods:
         raise ScenarioError([f"{where}: must be one of {sorted(methods)}, got {method!r}"])
     options = tuple(sorted((k, _hashable(v)) for k, v in scenario.ik_options.get(method, {}).items()))
@@ -239,9 +238,8 @@ def _ik_solver(finger, finger_name: str, method: str, options: tuple) -> IKSolve
     opts = {k: list(v) if isinstance(v, tuple) else v for k, v in options}
     if "seed" in opts:
         opts["rng"] = opts.pop("seed")
-    make = make_spatial_ik_solver if isinstance(finger, SpatialFinger) else make_ik_solver
     try:
-        return make(method, finger, **opts)
+        return make_finger_ik_solver(method, finger, **opts)
     except (TypeError, SmarthandError) as exc:
         raise ScenarioError([f"ik.{method} (inverse kinematics of finger {finger_name!r}): {exc}"]) from None
 

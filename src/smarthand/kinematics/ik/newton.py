@@ -29,8 +29,13 @@ __all__ = ["NewtonIK", "damped_newton", "newton_solve"]
 @lru_cache(maxsize=1)
 def _kernels() -> ModuleType:
     """The compiled continuation (`newton_kernels.py`), from the on-disk cache."""
-    text = resources.files("smarthand.kinematics.ik").joinpath("newton_kernels.py").read_text(encoding="utf-8")
-    body = text + "\n\nfrom numba import njit as _njit  # noqa: E402\n\nnewton_path = _njit(cache=True)(newton_path)\n"
+    here = resources.files("smarthand.kinematics.ik")
+    # the solve's text in the same generated module (compiled and cached with it, its text in the cache key)
+    text = "\n\n".join(here.joinpath(f).read_text(encoding="utf-8") for f in ("newton_kernels.py", "small_solve.py"))
+    body = text + (
+        "\n\nfrom numba import njit as _njit  # noqa: E402\n\n"
+        "solve_small = _njit(cache=True)(solve_small)\nnewton_path = _njit(cache=True)(newton_path)\n"
+    )
     return source_module("newton_path", body)
 
 

@@ -7,6 +7,8 @@ compiles `newton_path` there with ``numba.njit(cache=True)``.
 
 import numpy as np
 
+from smarthand.kinematics.ik.small_solve import solve_small
+
 
 def newton_path(base, L, S, theta0, targets, unit, damping, max_iterations, out):
     r"""Damped Newton along `targets`, each point started from the previous one's solution.
@@ -83,32 +85,7 @@ def newton_path(base, L, S, theta0, targets, unit, damping, max_iterations, out)
                 g[a] = Jt[0, a] * r0 + Jt[1, a] * r1
                 for b in range(k):
                     H[a, b] = Jt[0, a] * Jt[0, b] + Jt[1, a] * Jt[1, b] + (damping if a == b else 0.0)
-            # H step = -g by Gaussian elimination with partial pivoting (k is small)
-            for a in range(k):
-                step[a] = -g[a]
-            for c in range(k):
-                p = c
-                for a in range(c + 1, k):
-                    if abs(H[a, c]) > abs(H[p, c]):
-                        p = a
-                if p != c:
-                    for b in range(k):
-                        tmp = H[c, b]
-                        H[c, b] = H[p, b]
-                        H[p, b] = tmp
-                    tmp = step[c]
-                    step[c] = step[p]
-                    step[p] = tmp
-                for a in range(c + 1, k):
-                    f = H[a, c] / H[c, c]
-                    for b in range(c, k):
-                        H[a, b] -= f * H[c, b]
-                    step[a] -= f * step[c]
-            for a in range(k - 1, -1, -1):
-                acc = step[a]
-                for b in range(a + 1, k):
-                    acc -= H[a, b] * step[b]
-                step[a] = acc / H[a, a]
+            solve_small(H, g, step)  # H step = -g
             big = 0.0
             for a in range(k):
                 th[a] += step[a]

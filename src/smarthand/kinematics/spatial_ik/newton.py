@@ -92,8 +92,14 @@ def spatial_newton_solve(
 @lru_cache(maxsize=1)
 def _kernels() -> ModuleType:
     """The compiled continuation (`newton_kernels.py`), from the on-disk cache."""
-    text = resources.files("smarthand.kinematics.spatial_ik").joinpath("newton_kernels.py").read_text(encoding="utf-8")
-    names = ("_newton", "_work", "spatial_newton_path", "spatial_newton_each")
+    text = "\n\n".join(
+        resources.files(package).joinpath(f).read_text(encoding="utf-8")
+        for package, f in (
+            ("smarthand.kinematics.spatial_ik", "newton_kernels.py"),
+            ("smarthand.kinematics.ik", "small_solve.py"),
+        )
+    )  # the solve's text in the same generated module (compiled and cached with it, its text in the cache key)
+    names = ("solve_small", "_newton", "_work", "spatial_newton_path", "spatial_newton_each")
     body = (
         text
         + "\n\nfrom numba import njit as _njit  # noqa: E402\n\n"

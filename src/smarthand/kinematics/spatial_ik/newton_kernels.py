@@ -8,6 +8,8 @@ target from its own start), both on `_newton`, the iteration on one target.
 
 import numpy as np
 
+from smarthand.kinematics.ik.small_solve import solve_small
+
 
 def _newton(
     rotations, translations, axes, tip, S, th, target, unit, damping, max_step, max_iterations, work
@@ -80,32 +82,7 @@ def _newton(
             g[a] = Jt[0, a] * r[0] + Jt[1, a] * r[1] + Jt[2, a] * r[2]
             for b in range(k):
                 H[a, b] = Jt[0, a] * Jt[0, b] + Jt[1, a] * Jt[1, b] + Jt[2, a] * Jt[2, b] + (damping if a == b else 0.0)
-        # H step = -g by Gaussian elimination with partial pivoting (k <= 3)
-        for a in range(k):
-            step[a] = -g[a]
-        for c in range(k):
-            p = c
-            for a in range(c + 1, k):
-                if abs(H[a, c]) > abs(H[p, c]):
-                    p = a
-            if p != c:
-                for b in range(k):
-                    tmp = H[c, b]
-                    H[c, b] = H[p, b]
-                    H[p, b] = tmp
-                tmp = step[c]
-                step[c] = step[p]
-                step[p] = tmp
-            for a in range(c + 1, k):
-                f = H[a, c] / H[c, c]
-                for b in range(c, k):
-                    H[a, b] -= f * H[c, b]
-                step[a] -= f * step[c]
-        for a in range(k - 1, -1, -1):
-            acc = step[a]
-            for b in range(a + 1, k):
-                acc -= H[a, b] * step[b]
-            step[a] = acc / H[a, a]
+        solve_small(H, g, step)  # H step = -g
         big = 0.0
         for a in range(k):
             big = max(big, abs(step[a]))
@@ -167,7 +144,21 @@ def spatial_newton_path(
 def spatial_newton_each(
     rotations, translations, axes, tip, S, theta0, targets, unit, damping, max_step, max_iterations, out
 ):  # pragma: no cover - compiled
-    """`spatial_newton_path`'s iteration on each target from its own start ``theta0[i]``, shape (m, k)."""
+    """`spatial_newton_path`'s iteration on each target from its own start.
+
+    Parameters
+    ----------
+    rotations, translations, axes, tip, S
+        The chain, as for `spatial_newton_path`.
+    theta0 : ndarray, shape (m, k)
+        Each target's start [rad].
+    targets : ndarray, shape (m, 3)
+        Fingertip positions in the base frame [m].
+    unit, damping, max_step, max_iterations
+        As for `spatial_newton_path`.
+    out : ndarray, shape (m, k)
+        Filled with the solutions [rad].
+    """
     work = _work(S.shape[0], S.shape[1])
     for i in range(targets.shape[0]):
         th = theta0[i].copy()

@@ -44,7 +44,7 @@ class BatchRun:
     finger : str
     controller : str
         A key of `smarthand.control.CONTROLLERS` with a compiled form.
-    plant : Finger or ndarray of shape (4n + 1,), optional
+    plant : Finger, SpatialFinger or ndarray of shape (P,), optional
         The simulated plant if it differs from the controller's model (see `simulate_compiled`).
     ik : str, optional
         Inverse-kinematics method of the desired trajectory; default the finger's.
@@ -441,7 +441,7 @@ def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_to
         key = (id(ref), id(grid))
         if key not in ref_rows:
             ref_rows[key] = ref_used
-            ref_list.append(reference_table(ref, grid.stage_times, n))
+            ref_list.append((ref, grid.stage_times))
             ref_used += len(grid.stage_times)
         ref_off[row] = ref_rows[key]
         gk = (*_gain_key(r), id(grid))
@@ -466,7 +466,9 @@ def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_to
     ts_all = np.concatenate([g.ts for g in chunk_grids])
     out_all = np.concatenate([g.out_steps for g in chunk_grids]).astype(np.int64)
     tout_all = np.concatenate([g.t_out for g in chunk_grids])
-    ref_all = np.ascontiguousarray(np.concatenate(ref_list))
+    ref_all = np.empty((ref_used, 3, n))  # each table written in place: no concatenated copy
+    for (ref, times), start in zip(ref_list, ref_rows.values()):
+        reference_table(ref, times, n, out=ref_all[start : start + len(times)])
     K_tab = np.ascontiguousarray(np.concatenate(gain_list))
     shape = (samples, n) if keep else (1, n)
     q_all, dq_all, tau_all = (np.empty(shape) for _ in range(3))

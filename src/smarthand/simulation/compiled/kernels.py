@@ -13,6 +13,8 @@ all. The placeholders below keep the file valid Python on its own.
 
 Conventions
 -----------
+Dynamics parameters ``p`` have shape (P,): P = 4n + 1 for a planar finger, 28n + 3 for a spatial chain
+(`smarthand.dynamics.finger_dynamics.engine_parameters`; the kernel module binds the matching dynamics).
 State ``y = [q, dq, z]``, shape (2n + nz,), with ``nz`` = 0 or n (the PID
 integral of the error). The outer loop is linear,
 :math:`u = -K(t)\,[e; \dot e] - K_I z`, :math:`\dot z = e`, :math:`e = q_d - q`,
@@ -24,9 +26,9 @@ stage times ``t_0, t_0 + h_0/2, t_1, ...``; ``K``, shape (m, n, 2n), the gain at
 those times (``kstep = 1``) or a constant gain (``m = 1``, ``kstep = 0``).
 In the ideal kernel, when the plant is the controller's model (``same``) and the torque is feedback
 linearized, :math:`\ddot q = M^{-1}(M(\ddot q_d - u) + N - N) = \ddot q_d - u` exactly: the loop
-integrates that, and evaluates M and N only at the output samples (the first stage of their steps) for the
-torque and its ``max_torque`` check; a non-finite command is reported at its own stage as the torque it
-makes. Any other plant is integrated through its own dynamics at every stage.
+integrates that, and evaluates M and N once per step (at its first stage) for the torque, its
+``max_torque`` check and the output samples; a non-finite command is reported at its own stage as the
+torque it makes. Any other plant is integrated through its own dynamics at every stage.
 With ``feedback_linearized`` off (``cond[Cond.FEEDBACK_LINEARIZED] = 0``) the torque is the outer loop's
 output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
 realistic conditions (see `run`): sampled-data control with a delay, sensor
@@ -53,7 +55,7 @@ def mass_matrix_and_bias(q, dq, p, M, N):  # rebound to the generated dynamics i
     ----------
     q, dq : ndarray, shape (n,)
         Joint angles [rad] and rates [rad/s].
-    p : ndarray, shape (4n + 1,)
+    p : ndarray, shape (P,)
         Dynamics parameters (`smarthand.dynamics.codegen.dynamics_parameters`).
     M : ndarray, shape (n, n)
         Output: the inertia matrix [kg m^2].
@@ -70,13 +72,13 @@ def mass_matrix_and_bias_pair(q, dq, p, M, N, pp, Mp, Np):  # rebound likewise
     ----------
     q, dq : ndarray, shape (n,)
         Joint angles [rad] and rates [rad/s].
-    p : ndarray, shape (4n + 1,)
+    p : ndarray, shape (P,)
         Parameters of the controller's model.
     M : ndarray, shape (n, n)
         Output: the model's inertia matrix [kg m^2].
     N : ndarray, shape (n,)
         Output: the model's Coriolis and gravity terms [N m].
-    pp : ndarray, shape (4n + 1,)
+    pp : ndarray, shape (P,)
         Parameters of the plant.
     Mp : ndarray, shape (n, n)
         Output: the plant's inertia matrix [kg m^2].
@@ -193,7 +195,7 @@ def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
         Index into `K` of the gain to use.
     ki : ndarray, shape (n,)
         Diagonal integral gain [1/s^3].
-    pm : ndarray, shape (4n + 1,)
+    pm : ndarray, shape (P,)
         Parameters of the controller's model.
     M : ndarray, shape (n, n)
         Output: the model's inertia matrix [kg m^2].
@@ -353,10 +355,10 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 mass_matrix_and_bias(q, dq, pp, Mp, Np)
                 for j in range(n):
                     S[2, j] = S[9, j]
-            elif exact and (st > 0 or o >= out_steps.shape[0] or out_steps[o] != k):
+            elif exact and st > 0:
                 # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque, and its
-                # check against max_torque, at the output samples (the first stage of their steps); elsewhere
-                # only if the command is not finite, to report the torque that it makes
+                # check against max_torque, at every step's first stage (so at every output sample); here only
+                # if the command is not finite, to report the torque that it makes
                 outer_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, S[1])
                 for j in range(n):
                     if not np.isfinite(S[1, j]):
@@ -424,10 +426,10 @@ def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh,
         Indices into `ts` of the output samples, increasing, ending at N.
     y0 : ndarray, shape (2n + nz,) or longer
         Initial state ``[q, dq, z]`` [rad, rad/s, rad s]; entries beyond ``2n + nz`` are ignored.
-    pp, pm : ndarray, shape (4n + 1,)
+    pp, pm : ndarray, shape (P,)
         Parameters of the plant and of the controller's model (`smarthand.dynamics.codegen.dynamics_parameters`).
     same : bool
-        Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics at the output samples only, see above).
+        Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics once per step, see above).
     ref : ndarray, shape (2N + 1, 3, n)
         :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times ``t_0, t_0 + h_0/2, t_1, ...`` [rad, rad/s, rad/s^2].
     K : ndarray, shape (2N + 1, n, 2n) or (1, n, 2n)
@@ -576,7 +578,7 @@ def run_batch(
         The grid of each run.
     y0s : ndarray, shape (R, 3n)
         Initial state ``[q, dq, z]`` of each run [rad, rad/s, rad s].
-    pps, pms : ndarray, shape (R, 4n + 1)
+    pps, pms : ndarray, shape (R, P)
         Parameters of each run's plant and controller's model.
     same : ndarray of bool, shape (R,)
         Whether a run's plant and model parameters are equal.
@@ -667,7 +669,7 @@ def torque_loop(reps, q, dq, z, nz, ref, i, K, ik, ki, pm):
         Index into `K` of the gain to use.
     ki : ndarray, shape (n,)
         Diagonal integral gain [1/s^3].
-    pm : ndarray, shape (4n + 1,)
+    pm : ndarray, shape (P,)
         Parameters of the controller's model.
 
     Returns

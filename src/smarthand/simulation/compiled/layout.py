@@ -127,8 +127,13 @@ def plant_vector(
         return engine_parameters(plant, gravity)
     if isinstance(nominal, SpatialFinger):
         p = as_array(plant, name, (n_spatial_parameters(n),))
-        if not np.all(np.isfinite(p)):
-            raise SmarthandError(f"`{name}` must be finite (see spatial_parameters), got {np.round(p, 6).tolist()}")
+        masses, inertias = p[15 * n : 16 * n], p[19 * n : 28 * n].reshape(n, 3, 3)  # spatial_parameters' blocks
+        symmetric = np.allclose(inertias, np.swapaxes(inertias, 1, 2), rtol=1e-12, atol=0.0)
+        if not np.all(masses > 0) or not symmetric or np.linalg.eigvalsh(inertias).min() < 0:
+            raise SmarthandError(
+                f"`{name}` must hold masses > 0 and symmetric positive semidefinite inertias (the layout of "
+                f"spatial_parameters), got masses {masses.tolist()} kg"
+            )
         return p
     p = as_array(plant, name, (4 * n + 1,))
     if np.any(p[: 3 * n] <= 0) or np.any(p[3 * n : 4 * n] < 0) or p[4 * n] < 0:

@@ -197,10 +197,11 @@ class PreparedRun:
     outer : CompiledOuterLoop
     y0 : ndarray, shape (3n,)
         Initial ``[q, dq, z]``.
-    pp, pm : ndarray, shape (4n + 1,)
+    pp, pm : ndarray, shape (P,)
+        (P = 4n + 1 planar, 28n + 3 spatial: `smarthand.dynamics.finger_dynamics.engine_parameters`)
         Parameters of the plant and of the controller's model.
     same : bool
-        Whether they are equal (then the ideal kernel evaluates the dynamics at the output samples only).
+        Whether they are equal (then the ideal kernel evaluates the dynamics once per step).
     zoh : bool
     max_torque : float
     cond : ndarray, shape (len(Cond),)
@@ -287,10 +288,11 @@ def prepare_run(
         Output sampling [s]; None: ``scenario.dt_out``.
     sampling : {"stage", "zoh"}
         Controller sampling.
-    plant : Finger or array_like of shape (4n + 1,) or None
+    plant : Finger, SpatialFinger, array_like of shape (P,) or None
         The simulated plant; None: the scenario's finger under ``conditions.model`` error.
     plant_gravity : float or None
-        Gravity of a `Finger` plant [m/s^2]; None: the scenario's.
+        Gravity's magnitude on a finger plant [m/s^2], along the finger's ``gravity_direction``; None: the
+        scenario's.
     max_torque : float
         A commanded torque of larger magnitude [N m] is treated as divergence.
     conditions : Conditions or None
@@ -379,12 +381,14 @@ def simulate_compiled(
         Controller evaluated at every RK4 stage (continuous-time law), or once per step and held (the
         PID integral then accumulates the sampled error). A control rate (``conditions.control``) sets
         its own sampling and cannot be combined with "zoh".
-    plant : Finger or array_like of shape (4n + 1,), optional
+    plant : Finger, SpatialFinger or array_like of shape (P,), optional
         The simulated plant when it differs from the controller's model (model
-        uncertainty): a `Finger`, or its parameters ``L_1..L_n, m, I, r, g``.
+        uncertainty): a finger of the scenario finger's kind, or its parameter vector (``L_1..L_n, m, I, r, g``
+        for a planar one; `smarthand.dynamics.spatial_codegen.spatial_parameters` for a spatial one).
         Default: the scenario's finger (under ``conditions.model`` error, if any).
     plant_gravity : float, optional
-        Gravity of a `Finger` plant [m/s^2]; default the scenario's.
+        Gravity's magnitude on a finger plant [m/s^2], along the finger's ``gravity_direction``; default the
+        scenario's.
     max_torque : float
         A commanded torque of larger magnitude [N m] is treated as divergence: checked at every RK4 stage,
         and, when the plant is the controller's model (no conditions, feedback linearization: the loop is

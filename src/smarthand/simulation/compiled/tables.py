@@ -13,7 +13,9 @@ from smarthand.kinematics.reference import JointReference
 __all__ = ["reference_table"]
 
 
-def reference_table(reference: JointReference | Callable, times: NDArray[np.float64], n: int) -> NDArray[np.float64]:
+def reference_table(
+    reference: JointReference | Callable, times: NDArray[np.float64], n: int, *, out: NDArray[np.float64] | None = None
+) -> NDArray[np.float64]:
     """:math:`q_d, \\dot q_d, \\ddot q_d` at ascending `times`, shape (len(times), 3, n) [rad, rad/s, rad/s^2].
 
     A `JointReference` is evaluated in compiled code from its nodes (the same
@@ -28,11 +30,14 @@ def reference_table(reference: JointReference | Callable, times: NDArray[np.floa
         Ascending times [s].
     n : int
         Number of joints.
+    out : ndarray, shape (S, 3, n), optional
+        C-contiguous array to write into (e.g. a slice of a batch's table); default a new one.
     """
     times = np.ascontiguousarray(times, dtype=float)
+    out = np.empty((len(times), 3, n)) if out is None else out
     if isinstance(reference, JointReference):
-        out = np.empty((len(times), 3, n))
         compiled_hermite()(*reference.node_values, times, out)
         return out
     q_d, dq_d, ddq_d = (np.asarray(a, dtype=float).reshape(len(times), n) for a in reference(times))
-    return np.ascontiguousarray(np.stack([q_d, dq_d, ddq_d], axis=1))
+    out[:, 0], out[:, 1], out[:, 2] = q_d, dq_d, ddq_d
+    return out

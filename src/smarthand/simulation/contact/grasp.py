@@ -1,0 +1,261 @@
+r"""A grasp in the contact plant: plan, approach, squeeze, remove the support, hold (`simulate_grasp`).
+
+The run, with the defaults (the paper's case: thumb and index pinch the 10 mm square of figure 4, a 10 g cube):
+
+1. **Plan** (`smarthand.kinematics.grasp.plan_grasp`): contacts on the square's two x faces, pad targets and
+   pre-contact points 3 mm outside; IK from the fingers' closed postures (the scenario's reference at ``tf``).
+2. **Start** at the pre-contact postures, at rest, the object on its support (a weld).
+3. **Approach** over `approach_time` (0.5 s): the paper's cubic (eqs. 1-7) from the pre-contact point to the pad
+   target 1 mm inside the face, in joint space by IK (`smarthand.kinematics.reference.joint_reference`), tracked by
+   the registered controller (default ``lqr``).
+4. **Contact**: each finger switches to force regulation on its own (`smarthand.control.grasp.GraspController`).
+5. **Release** the support at `release_time` (1 s), then **hold** for `hold_time` (2 s): held if the object moves
+   at most 1 mm in that window.
+
+Every control period (MuJoCo's step, 1 ms) the controller reads the joints and each finger's measured normal force
+(the sum over its contacts with the object of ``mj_contactForce``'s normal component: a fingertip force sensor),
+and writes the torques held over the step. Recorded every period: joints, torques, per-finger normal and friction
+force, the net contact force on the object, its position, the deepest penetration, the coupling residual, phases.
+"""
+
+from __future__ import annotations
+
+import time as _time
+from collections.abc import Sequence
+
+import numpy as np
+
+from smarthand._validation import SmarthandError
+from smarthand.control.controllers import make_controller
+from smarthand.control.grasp import PHASES, GraspController, GripParameters, SampledLaw
+from smarthand.kinematics.grasp import plan_grasp
+from smarthand.kinematics.reference import joint_reference
+from smarthand.kinematics.spatial import fingertip_position
+from smarthand.models.mjcf import GraspObject, MujocoSettings, scenario_hand, square_object
+from smarthand.models.scenario import Scenario
+from smarthand.simulation.contact.plant import MujocoPlant, OffscreenCamera
+from smarthand.simulation.contact.result import GraspResult
+from smarthand.simulation.preparation import scenario_reference
+from smarthand.trajectory.cubic import cubic_trajectory
+
+__all__ = ["default_object_position", "simulate_grasp"]
+
+
+def _positive(value, name: str) -> float:
+    v = float(value)
+    if not (np.isfinite(v) and v > 0):
+        raise SmarthandError(f"`{name}` must be finite and > 0 [s], got {value!r}")
+    return v
+
+
+def default_object_position(scenario: Scenario, fingers: Sequence[str] = ("thumb", "index")) -> tuple[float, ...]:
+    """Where a grasp puts its object by default, in the hand frame [m].
+
+    A planar scenario: its square's centre (``object_center``, z = 0), figure 4's. A hand: the midpoint of the
+    grasping fingers' closed fingertips (the scenario's reference at ``tf``) — a hand scenario's
+    ``object_center`` is the paper's planar value, which means nothing on a palm.
+
+    Parameters
+    ----------
+    scenario : Scenario
+    fingers : sequence of str
+        The grasping fingers.
+
+    Returns
+    -------
+    tuple of float, shape (3,)
+    """
+    if scenario.hand is None:
+        return square_object(scenario).position
+    hand = scenario.hand
+    tips = []
+    for name in fingers:
+        mount = hand.mount(name)
+        q = scenario_reference(scenario, name)(scenario.tf)[0]
+        tips.append(mount.rotation @ fingertip_position(hand.finger(name), q) + np.asarray(mount.xyz))
+    return tuple(float(v) for v in np.mean(tips, axis=0))
+
+
+def _finger_forces(plant: MujocoPlant, obj_geom: int, fingers: Sequence[str], force6: np.ndarray):
+    """Per finger (normal, friction) on the object [N], the net force on the object (world) and the deepest
+    penetration [m]."""
+    mujoco, m, d = plant.mujoco, plant.model, plant.data
+    normal = np.zeros(len(fingers))
+    tangent = np.zeros((len(fingers), 3))
+    net = np.zeros(3)
+    depth = 0.0
+    for i in range(d.ncon):
+        c = d.contact[i]
+        if obj_geom not in (c.geom1, c.geom2):
+            continue
+        other = c.geom2 if c.geom1 == obj_geom else c.geom1
+        mujoco.mj_contactForce(m, d, i, force6)
+        frame = c.frame.reshape(3, 3)  # rows: the normal (from geom1 to geom2), then two tangents
+        world = frame.T @ force6[:3]  # the force on geom2
+        on_object = world if c.geom2 == obj_geom else -world
+        net += on_object
+        for k, name in enumerate(fingers):
+            if other in plant.pad_geoms[name]:
+                normal[k] += force6[0]
+                tangent[k] += on_object - float(on_object @ frame[0]) * frame[0]
+                depth = max(depth, -float(c.dist))
+    return normal, np.linalg.norm(tangent, axis=1), net, depth
+
+
+def simulate_grasp(
+    scenario: Scenario,
+    *,
+    obj: GraspObject | None = None,
+    fingers: tuple[str, str] = ("thumb", "index"),
+    grasp: str = "tip_pinch",
+    controller: str = "lqr",
+    grip: GripParameters | None = None,
+    settings: MujocoSettings | None = None,
+    approach_time: float = 0.5,
+    release_time: float = 1.0,
+    hold_time: float = 2.0,
+    link_collisions: bool | None = None,
+    picture: bool = False,
+    frame_period: float | None = None,
+) -> GraspResult:
+    """Grasp `obj` with `fingers` of `scenario`'s hand in MuJoCo and hold it after its support is removed.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        Its hand (`smarthand.models.mjcf.scenario_hand`) and its controllers' gains.
+    obj : GraspObject, optional
+        Default the scenario's square as a cube (10 g, friction 1) at `default_object_position`.
+    fingers : tuple of str, shape (2,)
+        The grasping fingers.
+    grasp : str
+        A grasp type of `smarthand.kinematics.grasp.PLANNED_GRASPS`.
+    controller : str
+        The approach law, a registered controller (``lqr`` by default; ``pid``, ``pd``, ...).
+    grip : GripParameters, optional
+        The contact law and switching; default 1 N.
+    settings : MujocoSettings, optional
+        MuJoCo's settings (1 ms RK4, elliptic cone, impratio 10, noslip 20, margin 0).
+    approach_time, release_time, hold_time : float
+        The approach's duration, the support's removal, the hold after it [s] (``release_time >= approach_time``).
+    link_collisions : bool, optional
+        Whether the links' capsules touch the object. Default: not for a planar scenario (the paper's two fingers
+        rise from one base below the square, so with the pads on its side faces both distal links pass through its
+        lower corners: the paper's fingers are lines, not bodies), yes for a hand.
+    picture : bool
+        Render the final state offscreen into ``GraspResult.image`` (set ``MUJOCO_GL=egl`` before MuJoCo is first
+        imported); where rendering fails, ``info["render_note"]`` says why and the run is kept.
+    frame_period : float, optional
+        Also render a frame every `frame_period` seconds into ``GraspResult.frames`` (an animation), with the
+        picture's camera.
+
+    Returns
+    -------
+    GraspResult
+
+    Raises
+    ------
+    SmarthandError
+        For bad times, an unreachable grasp (one line), or a controller that diverges.
+    """
+    approach_time = _positive(approach_time, "approach_time")
+    release_time = _positive(release_time, "release_time")
+    hold_time = _positive(hold_time, "hold_time")
+    if release_time < approach_time:
+        raise SmarthandError(f"`release_time` must be >= `approach_time` {approach_time} s, got {release_time} s")
+    if obj is None:
+        side = float(scenario.object_side)
+        obj = GraspObject("box", (side,) * 3, 0.01, 1.0, default_object_position(scenario, fingers), name="square")
+    grip = GripParameters() if grip is None else grip
+    settings = MujocoSettings() if settings is None else settings
+    hand = scenario_hand(scenario)
+    closed = {name: scenario_reference(scenario, name)(scenario.tf)[0] for name in fingers}
+    if link_collisions is None:
+        link_collisions = scenario.hand is not None
+    plan = plan_grasp(
+        hand, obj, grasp=grasp, fingers=fingers, initial=closed, pad_radius=settings.pad_radius,
+        link_radius=settings.link_radius if link_collisions else None,
+    )  # fmt: skip
+    plant = MujocoPlant(scenario, list(fingers), objects=(obj,), settings=settings, link_collisions=link_collisions)
+    h = plant.timestep
+    laws = {}
+    for part in plan.fingers:
+        name = part.finger
+        chain = hand.finger(name)
+        zero = np.zeros(3)
+        path = cubic_trajectory(0.0, part.pre_contact_base, zero, approach_time, part.target_base, zero)
+        reference = joint_reference(chain, path)
+        law = SampledLaw(make_controller(controller, scenario, name), reference)
+        laws[name] = GraspController(chain, scenario.gravity_vector(name), law, part.normal_base, grip)
+        plant.set_state(name, part.q_pre, np.zeros(chain.n_joints))
+    plant.forward()
+    steps = round((release_time + hold_time) / h)
+    released = round(release_time / h)
+    m = steps + 1
+    nf = len(fingers)
+    t = h * np.arange(m)
+    q = [np.empty((m, hand.finger(f).n_joints)) for f in fingers]
+    dq = [np.empty_like(a) for a in q]
+    q_des = [np.empty_like(a) for a in q]
+    tau = [np.empty_like(a) for a in q]
+    normal, friction = np.zeros((nf, m)), np.zeros((nf, m))
+    net, position = np.zeros((m, 3)), np.zeros((m, 3))
+    depth, coupling, phase = np.zeros(m), np.zeros(m), np.zeros((nf, m), dtype=np.int64)
+    obj_geom = plant.object_geoms[obj.name]
+    body = plant.model.body(obj.name).id
+    force6 = np.zeros(6)
+    couplings = {}
+    for name in fingers:
+        S = hand.finger(name).coupling_matrix
+        couplings[name] = S @ np.linalg.pinv(S)  # the projection onto q = S theta
+    camera, note, frames = None, {}, []
+    every = None if frame_period is None else max(1, round(_positive(frame_period, "frame_period") / h))
+    if picture or every is not None:
+        try:
+            camera = OffscreenCamera(plant, lookat=plant.data.xpos[body], distance=0.1, azimuth=90.0, elevation=-10.0)
+        except SmarthandError as exc:
+            note = {"render_note": str(exc)}
+    start = _time.perf_counter()
+    for k in range(m):
+        if k == released:
+            plant.release(obj.name)
+        normal[:, k], friction[:, k], net[k], depth[k] = _finger_forces(plant, obj_geom, fingers, force6)
+        position[k] = plant.data.xpos[body]
+        for i, name in enumerate(fingers):
+            qi, dqi = plant.state(name)
+            ctrl = laws[name]
+            torque = ctrl.command(t[k], qi, dqi, normal[i, k], h)
+            if not np.all(np.isfinite(torque)):
+                raise SmarthandError(
+                    f"the grasp controller of finger {name!r} gave a non-finite torque at t = {t[k]:.4g} s"
+                )
+            q[i][k], dq[i][k], tau[i][k] = qi, dqi, torque
+            q_des[i][k] = ctrl.approach.reference(t[k])[0]
+            coupling[k] = max(coupling[k], float(np.abs(qi - couplings[name] @ qi).max()))
+            phase[i, k] = PHASES.index(ctrl.phase)
+            plant.data.ctrl[plant.ctrl[name]] = torque
+        if camera is not None and every is not None and k % every == 0:
+            frames.append(camera.capture())
+        if k == steps:
+            break
+        plant.step()
+        for name in fingers:
+            laws[name].advance(h)
+    wall = _time.perf_counter() - start
+    image = camera.capture() if camera is not None and picture else None
+    if camera is not None:
+        camera.close()
+    return GraspResult(
+        fingers=tuple(fingers), controller=controller, t=t, q=tuple(q), dq=tuple(dq), q_des=tuple(q_des),
+        tau=tuple(tau), normal_force=normal, friction_force=friction, net_force=net, object_position=position,
+        penetration=depth, coupling_error=coupling, phase=phase,
+        switches=tuple(tuple(laws[name].switches) for name in fingers), release_time=release_time,
+        hold_window=hold_time, grip_force=grip.grip_force, object_mass=obj.mass, gravity=hand.g,
+        friction=obj.friction,
+        info={"dt": h, "integrator": settings.integrator, "cone": settings.cone, "impratio": settings.impratio,
+              "noslip_iterations": settings.noslip_iterations, "margin": settings.margin, "wall_s": wall,
+              "real_time_factor": (t[-1] - t[0]) / wall if wall > 0 else float("inf"), "offset": plan.offset,
+              "grasp": grasp, "object": obj.shape, **note},
+        image=image,
+        frames=tuple(frames),
+    )  # fmt: skip
