@@ -82,3 +82,16 @@ def test_scaled_parameters_equal_the_plant_of_a_uniform_model_error():
     p = scaled_spatial_parameters(finger, g, factors)
     assert np.array_equal(p[0], spatial_parameters(plant_finger(finger, error), g))
     assert np.array_equal(p[1], spatial_parameters(finger, g))
+
+
+def test_parameter_blocks_are_the_models_arrays():
+    from smarthand.dynamics.spatial import spatial_model
+    from smarthand.dynamics.spatial_codegen import spatial_parameter_blocks
+
+    finger = load_hand_preset("anatomical").hand.finger("thumb")
+    g = np.array([0.1, -9.8, 0.3])
+    blocks = spatial_parameter_blocks(spatial_parameters(finger, g), finger.n_joints)
+    model = spatial_model(finger)
+    for name in ("rotations", "translations", "axes", "masses", "first_moments", "inertias"):
+        assert np.array_equal(blocks[name], getattr(model, name)), name
+    assert np.array_equal(blocks["gravity"], g)

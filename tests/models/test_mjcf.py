@@ -26,12 +26,12 @@ import pytest
 from smarthand._validation import SmarthandError
 from smarthand.dynamics.spatial import spatial_mass_matrix_and_bias
 from smarthand.models import load_scenario
+from smarthand.models.hand_presets import scenario_hand
 from smarthand.models.mjcf import (
     GraspObject,
     MujocoSettings,
     hand_to_mjcf,
     rotation_quaternion,
-    scenario_hand,
     square_object,
 )
 from smarthand.models.spatial import rpy_matrix

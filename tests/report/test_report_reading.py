@@ -11,7 +11,6 @@ import numpy as np
 import pytest
 
 from smarthand.cli.output import scenario_record
-from smarthand.cli.reproduce import _file_stem
 from smarthand.models import default_scenario, load_scenario
 from smarthand.report import ReportInputError, read_output_directory, scenario_from_record
 from smarthand.report.reading import read_run_csv, run_file_stem
@@ -53,9 +52,13 @@ def test_a_record_without_a_scenario_is_reported_not_guessed(paper_dir, tmp_path
     assert out.scenario is None and "simulation.tf" in out.scenario_problem
 
 
-@pytest.mark.parametrize("key", ["pid/thumb", "anfis+lqr/index", "lqr_inf/index", "pid_ga/thumb"])
-def test_run_files_are_named_as_reproduce_names_them(key):
-    assert run_file_stem(key) == _file_stem(key)
+@pytest.mark.parametrize(
+    ("key", "stem"),
+    [("pid/thumb", "pid_thumb"), ("anfis+lqr/index", "anfis_lqr_index"), ("lqr_inf/index", "lqr_inf_index")],
+)
+def test_run_files_are_named_as_reproduce_names_them(key, stem):
+    # the one naming: reproduce writes runs/<run_file_stem(key)>.csv (tests/cli/test_reproduce.py lists them)
+    assert run_file_stem(key) == stem
 
 
 def test_studies_are_told_apart(sweep_dir, robustness_dir):

@@ -32,7 +32,8 @@ from smarthand.dynamics.spatial import spatial_mass_matrix_and_bias
 from smarthand.kinematics.grasp import plan_grasp
 from smarthand.kinematics.spatial import fingertip_jacobian, fingertip_position
 from smarthand.models import load_scenario
-from smarthand.models.mjcf import GraspObject, scenario_hand, square_object
+from smarthand.models.hand_presets import scenario_hand
+from smarthand.models.mjcf import GraspObject, square_object
 from smarthand.simulation import scenario_reference
 
 

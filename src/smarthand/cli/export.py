@@ -55,13 +55,9 @@ def _record(hand, preset: str, args: argparse.Namespace) -> dict:
 def _scenario_hand(args: argparse.Namespace):
     """The hand of ``--config`` merged over the scenario preset ``--preset``: its own, or its planar fingers'."""
     from smarthand.cli.arguments import scenario_from_args
-    from smarthand.models.spatial import Hand, Mount, SpatialFinger
+    from smarthand.models.hand_presets import scenario_hand
 
-    scenario = scenario_from_args(args)
-    if scenario.hand is not None:
-        return scenario.hand
-    fingers = tuple(SpatialFinger.from_planar(s.finger) for s in scenario.fingers.values())
-    return Hand("paper", fingers, tuple(Mount() for _ in fingers), orientation="paper", g=scenario.gravity)
+    return scenario_hand(scenario_from_args(args))
 
 
 def cmd_export_urdf(args: argparse.Namespace) -> int:

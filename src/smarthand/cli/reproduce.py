@@ -16,6 +16,7 @@ from smarthand.cli.arguments import check_ik, scenario_from_args
 from smarthand.cli.output import atomic_directory, atomic_file, csv_text, json_text, provenance
 from smarthand.cli.report import write_report
 from smarthand.models.scenario import Scenario
+from smarthand.report.reading import run_file_stem
 from smarthand.simulation.metrics import METRIC_NAMES
 
 __all__ = ["FIGURES", "cmd_reproduce", "compiled_code_cached", "metrics_table"]
@@ -39,11 +40,6 @@ _METRIC_HEADERS = {
     "peak_torque_Nm": "peak |tau| [N m]",
     "effort_N2m2s": "effort [N^2 m^2 s]",
 }
-
-
-def _file_stem(key: str) -> str:
-    """``"anfis+lqr/thumb"`` -> ``"anfis_lqr_thumb"``."""
-    return key.replace("/", "_").replace("+", "_")
 
 
 def _fmt(v: float) -> str:
@@ -124,7 +120,7 @@ def _paper_figures(scenario: Scenario, study: StudyResult) -> dict:
     }
     for key, res in study.runs.items():
         ctrl, finger = key.split("/")
-        fname = FIGURES.get(key, f"fig_{_file_stem(key)}.png")
+        fname = FIGURES.get(key, f"fig_{run_file_stem(key)}.png")
         figs[fname] = plot_tracking(res, title=f"{_LABELS.get(ctrl, ctrl)}, {finger}")
     return figs
 
@@ -141,7 +137,7 @@ def _hand_figures(scenario: Scenario, study: StudyResult) -> dict:
         by_controller.setdefault(ctrl, {})[finger] = res
     joints = sum(f.n_joints for f in hand.fingers)
     figs = {
-        f"fig_{_file_stem(ctrl)}_hand.png": plot_hand_tracking(
+        f"fig_{run_file_stem(ctrl)}_hand.png": plot_hand_tracking(
             runs, title=f"{_LABELS.get(ctrl, ctrl)} on the {hand.name} hand ({joints} joints)"
         )
         for ctrl, runs in by_controller.items()
@@ -210,7 +206,7 @@ def cmd_reproduce(args: argparse.Namespace) -> int:
         print(f"  {len(study.runs)} runs in {time.perf_counter() - start:.1f} s", flush=True)
         (tmp / "runs").mkdir()
         for key, res in study.runs.items():
-            atomic_file(tmp / "runs" / f"{_file_stem(key)}.csv", csv_text(res))
+            atomic_file(tmp / "runs" / f"{run_file_stem(key)}.csv", csv_text(res))
         figs = _hand_figures(scenario, study) if scenario.hand is not None else _paper_figures(scenario, study)
         for fname, fig in figs.items():
             fig.savefig(tmp / fname, dpi=120)

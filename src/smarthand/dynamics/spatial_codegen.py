@@ -40,6 +40,7 @@ __all__ = [
     "generate_spatial_dynamics_source",
     "n_spatial_parameters",
     "scaled_spatial_parameters",
+    "spatial_parameter_blocks",
     "spatial_parameters",
 ]
 
@@ -59,6 +60,35 @@ def n_spatial_parameters(n: int) -> int:
         Number of joints.
     """
     return sum(size for _, size in _BLOCKS) * n + 3
+
+
+#: Each block's shape for n joints.
+_SHAPES = {
+    "rotations": (3, 3), "translations": (3,), "axes": (3,), "masses": (), "first_moments": (3,), "inertias": (3, 3)
+}  # fmt: skip
+
+
+def spatial_parameter_blocks(p: NDArray[np.float64], n: int) -> dict[str, NDArray[np.float64]]:
+    """The blocks of a parameter vector (`spatial_parameters`) as views, by name, each of shape (n, ...).
+
+    Parameters
+    ----------
+    p : ndarray, shape (28n + 3,)
+    n : int
+        Number of joints.
+
+    Returns
+    -------
+    dict of str to ndarray
+        ``rotations`` (n, 3, 3), ``translations`` (n, 3), ``axes`` (n, 3), ``masses`` (n,), ``first_moments``
+        (n, 3), ``inertias`` (n, 3, 3), and ``gravity`` (3,).
+    """
+    blocks, start = {}, 0
+    for name, size in _BLOCKS:
+        blocks[name] = p[start : start + size * n].reshape((n, *_SHAPES[name]))
+        start += size * n
+    blocks["gravity"] = p[start : start + 3]
+    return blocks
 
 
 def spatial_parameters(finger: SpatialFinger, gravity: ArrayLike) -> NDArray[np.float64]:
@@ -219,11 +249,9 @@ def _leaves(trace: _Trace, prefix: str, start: int, shape: tuple[int, ...]) -> N
 def _traced_body(n: int, p: str, M: str, N: str) -> list[str]:
     """The lines of M(q), b(q, dq) for parameters named `p` into arrays named `M`, `N`."""
     trace = _Trace(p)
-    shapes = {"rotations": (n, 3, 3), "translations": (n, 3), "axes": (n, 3), "masses": (n,)}
-    shapes |= {"first_moments": (n, 3), "inertias": (n, 3, 3)}
     arrays, start = [], 0
     for name, size in _BLOCKS:
-        arrays.append(_leaves(trace, p, start, shapes[name]))
+        arrays.append(_leaves(trace, p, start, (n, *_SHAPES[name])))
         start += size * n
     gravity = _leaves(trace, p, start, (3,))
     q, dq = _leaves(trace, "q", 0, (n,)), _leaves(trace, "dq", 0, (n,))

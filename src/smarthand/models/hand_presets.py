@@ -42,7 +42,7 @@ from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
 from smarthand.models.finger import Finger
-from smarthand.models.scenario import PIDGains, ScenarioError
+from smarthand.models.scenario import PIDGains, Scenario, ScenarioError
 from smarthand.models.scenario_validation import scenario_from_dict
 from smarthand.models.spatial import (
     ORIENTATIONS,
@@ -56,7 +56,14 @@ from smarthand.models.spatial import (
     SpatialLink,
 )
 
-__all__ = ["HAND_PRESETS", "FingerPreset", "HandPreset", "hand_preset_from_dict", "load_hand_preset"]
+__all__ = [
+    "HAND_PRESETS",
+    "FingerPreset",
+    "HandPreset",
+    "hand_preset_from_dict",
+    "load_hand_preset",
+    "scenario_hand",
+]
 
 #: The hand presets `load_hand_preset` knows.
 HAND_PRESETS = ("paper", "five-finger", "anatomical")
@@ -277,14 +284,36 @@ def _paper_posture(finger: Finger, point: Sequence[float]) -> NDArray[np.float64
     return np.array([t1, t2])
 
 
+def scenario_hand(scenario: Scenario) -> Hand:
+    """The hand of a scenario: ``scenario.hand``, or the paper's planar fingers as a hand in their plane.
+
+    A planar scenario's fingers (`Finger`) become `SpatialFinger.from_planar`, mounted with the identity on a
+    palm whose frame is the fingers' plane, oriented ``"paper"`` (gravity :math:`(0, -g, 0)` in the plane).
+
+    Parameters
+    ----------
+    scenario : Scenario
+
+    Returns
+    -------
+    Hand
+    """
+    if scenario.hand is not None:
+        return scenario.hand
+    fingers = []
+    for setup in scenario.fingers.values():
+        f = setup.finger
+        fingers.append(SpatialFinger.from_planar(f) if isinstance(f, Finger) else f)
+    return Hand("paper", tuple(fingers), tuple(Mount() for _ in fingers), orientation="paper", g=scenario.gravity)
+
+
 def _paper_preset() -> HandPreset:
     sc = _paper_scenario()
-    fingers, presets = [], []
+    presets = []
     for name, setup in sc.fingers.items():
         planar = setup.finger
         S = np.array(planar.coupling)
         lqr = sc.lqr[name]
-        fingers.append(SpatialFinger.from_planar(planar))
         presets.append(
             FingerPreset(
                 name,
@@ -298,8 +327,7 @@ def _paper_preset() -> HandPreset:
                 sc.allow_indefinite_q,
             )
         )
-    hand = Hand("paper", tuple(fingers), tuple(Mount() for _ in fingers), Palm(), "paper", sc.gravity)
-    return HandPreset("paper", hand, tuple(presets))
+    return HandPreset("paper", scenario_hand(sc), tuple(presets))
 
 
 # --- reading a TOML preset -------------------------------------------------------------------------------------

@@ -53,9 +53,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from smarthand._validation import SmarthandError
-from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
-from smarthand.models.spatial import Hand, Mount, SpatialFinger
+from smarthand.models.spatial import Hand, SpatialFinger
 from smarthand.models.urdf import mimic_joints
 
 __all__ = [
@@ -66,7 +65,6 @@ __all__ = [
     "MujocoSettings",
     "hand_to_mjcf",
     "rotation_quaternion",
-    "scenario_hand",
     "square_object",
 ]
 
@@ -266,29 +264,6 @@ def square_object(scenario: Scenario, *, mass: float = 0.01, friction: float = 1
     side = float(scenario.object_side)
     x, y = (float(v) for v in scenario.object_center)
     return GraspObject("box", (side, side, side), mass, friction, (x, y, 0.0), name="square")
-
-
-def scenario_hand(scenario: Scenario) -> Hand:
-    """The hand of a scenario: ``scenario.hand``, or the paper's planar fingers as a hand in their plane.
-
-    A planar scenario's fingers (`Finger`) become `SpatialFinger.from_planar`, mounted with the identity on a
-    palm whose frame is the fingers' plane, oriented ``"paper"`` (gravity :math:`(0, -g, 0)` in the plane).
-
-    Parameters
-    ----------
-    scenario : Scenario
-
-    Returns
-    -------
-    Hand
-    """
-    if scenario.hand is not None:
-        return scenario.hand
-    fingers = []
-    for setup in scenario.fingers.values():
-        f = setup.finger
-        fingers.append(SpatialFinger.from_planar(f) if isinstance(f, Finger) else f)
-    return Hand("paper", tuple(fingers), tuple(Mount() for _ in fingers), orientation="paper", g=scenario.gravity)
 
 
 def rotation_quaternion(R) -> tuple[float, float, float, float]:

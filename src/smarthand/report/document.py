@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from smarthand._validation import SmarthandError
-from smarthand.models.mjcf import scenario_hand
+from smarthand.models.hand_presets import scenario_hand
 from smarthand.report import figures as F
 from smarthand.report import sections as S
 from smarthand.report.animation import (

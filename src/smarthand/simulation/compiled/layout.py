@@ -16,7 +16,7 @@ from numpy.typing import ArrayLike, NDArray
 from smarthand._validation import SmarthandError, as_array
 from smarthand.control.laws import CompiledOuterLoop
 from smarthand.dynamics.finger_dynamics import engine_parameters
-from smarthand.dynamics.spatial_codegen import n_spatial_parameters
+from smarthand.dynamics.spatial_codegen import n_spatial_parameters, spatial_parameter_blocks
 from smarthand.models.conditions import Conditions, plant_finger
 from smarthand.models.finger import Finger
 from smarthand.models.spatial import SpatialFinger
@@ -127,7 +127,8 @@ def plant_vector(
         return engine_parameters(plant, gravity)
     if isinstance(nominal, SpatialFinger):
         p = as_array(plant, name, (n_spatial_parameters(n),))
-        masses, inertias = p[15 * n : 16 * n], p[19 * n : 28 * n].reshape(n, 3, 3)  # spatial_parameters' blocks
+        blocks = spatial_parameter_blocks(p, n)
+        masses, inertias = blocks["masses"], blocks["inertias"]
         symmetric = np.allclose(inertias, np.swapaxes(inertias, 1, 2), rtol=1e-12, atol=0.0)
         if not np.all(masses > 0) or not symmetric or np.linalg.eigvalsh(inertias).min() < 0:
             raise SmarthandError(

@@ -31,7 +31,8 @@ from smarthand.control.grasp import PHASES, GraspController, GripParameters, Sam
 from smarthand.kinematics.grasp import plan_grasp
 from smarthand.kinematics.reference import joint_reference
 from smarthand.kinematics.spatial import fingertip_position
-from smarthand.models.mjcf import GraspObject, MujocoSettings, scenario_hand, square_object
+from smarthand.models.hand_presets import scenario_hand
+from smarthand.models.mjcf import GraspObject, MujocoSettings, square_object
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.contact.plant import MujocoPlant, OffscreenCamera
 from smarthand.simulation.contact.result import GraspResult
@@ -123,7 +124,7 @@ def simulate_grasp(
     Parameters
     ----------
     scenario : Scenario
-        Its hand (`smarthand.models.mjcf.scenario_hand`) and its controllers' gains.
+        Its hand (`smarthand.models.hand_presets.scenario_hand`) and its controllers' gains.
     obj : GraspObject, optional
         Default the scenario's square as a cube (10 g, friction 1) at `default_object_position`.
     fingers : tuple of str, shape (2,)

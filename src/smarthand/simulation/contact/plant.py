@@ -26,7 +26,8 @@ from numpy.typing import NDArray
 from smarthand._validation import SmarthandError
 from smarthand.control.controllers import make_controller
 from smarthand.control.grasp import SampledLaw
-from smarthand.models.mjcf import GraspObject, MujocoSettings, hand_to_mjcf, scenario_hand
+from smarthand.models.hand_presets import scenario_hand
+from smarthand.models.mjcf import GraspObject, MujocoSettings, hand_to_mjcf
 from smarthand.models.scenario import Scenario
 from smarthand.models.spatial import Hand
 from smarthand.simulation.preparation import scenario_reference
