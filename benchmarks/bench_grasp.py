@@ -23,8 +23,10 @@ from _common import Row, median_time, standalone  # noqa: E402
 
 def run(quick: bool) -> list[Row]:
     """The rows: the pinch's wall time, against MuJoCo alone."""
+    from smarthand.control import gains
     from smarthand.models import load_scenario
     from smarthand.models.mjcf import square_object
+    from smarthand.simulation import preparation
     from smarthand.simulation.contact import MujocoPlant, simulate_grasp
 
     scenario = load_scenario(None, preset="paper")
@@ -34,6 +36,15 @@ def run(quick: bool) -> list[Row]:
     def pinch():
         last["run"] = simulate_grasp(scenario, release_time=1.0, hold_time=1.0)
 
+    def fresh_pinch():
+        # end to end from the scenario: the memo of references and Riccati solutions emptied first (as
+        # bench_user.py does), so each repeat plans, builds the model and designs the controllers itself (the
+        # approach law's finite-time LQR solves its Riccati equation by DOP853, as the SciPy route's controller)
+        preparation._reference.cache_clear()
+        gains._riccati.cache_clear()
+        pinch()
+
+    fresh, _ = median_time(fresh_pinch, repeats=repeats)
     wall, _ = median_time(pinch, repeats=repeats)
     result = last["run"]
     plant = MujocoPlant(scenario, ["thumb", "index"], objects=(square_object(scenario),), link_collisions=False)
@@ -46,15 +57,26 @@ def run(quick: bool) -> list[Row]:
     bare, _ = median_time(plant_only, repeats=repeats)
     return [
         Row(
-            "2 s pinch at 1 kHz, controller in the loop (MuJoCo RK4 1 ms)",
-            wall,
+            "2 s pinch at 1 kHz, controller in the loop (MuJoCo RK4 1 ms), end to end from the scenario (planning, "
+            "model, controllers; compiled code cached)",
+            fresh,
             "s",
             "<= 1 s",
-            met=wall <= 1.0 and result.held,
-            baseline_name="MuJoCo alone, zero torques",
+            met=fresh <= 1.0 and result.held,
+            baseline_name="MuJoCo alone, zero torques, on the model already built",
+            baseline=bare,
+            note=f"real-time factor {2.0 / fresh:.3g}",
+        ),
+        Row(
+            "the same pinch, the references and the controllers' Riccati solutions reused (memo warm)",
+            wall,
+            "s",
+            "",
+            met=None,
+            baseline_name="MuJoCo alone, zero torques, on the model already built",
             baseline=bare,
             note=f"real-time factor {2.0 / wall:.3g}; held {result.held}, moved {1e3 * result.max_displacement:.3g} mm",
-        )
+        ),
     ]
 
 
