@@ -78,5 +78,11 @@ def test_an_unreachable_grasp_is_one_error_line_and_writes_nothing(tmp_path, cap
 
 
 def test_a_grasp_type_not_planned_is_refused(tmp_path, capsys):
+    assert main(["grasp", "--grasp", "lateral_pinch", "--out", str(tmp_path / "x")]) == 2
+    assert "--grasp 'lateral_pinch' is not planned yet" in capsys.readouterr().err
+
+
+def test_a_grasp_the_hand_lacks_fingers_for_is_refused(tmp_path, capsys):
     assert main(["grasp", "--grasp", "tripod", "--out", str(tmp_path / "x")]) == 2
-    assert "--grasp 'tripod' is not planned yet" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "a tripod needs finger(s) ['middle'], which hand 'paper' lacks" in err[0]

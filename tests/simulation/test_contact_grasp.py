@@ -76,7 +76,11 @@ def test_grasp_type_errors(paper):
     hand, square = scenario_hand(paper), square_object(paper)
     with pytest.raises(SmarthandError, match=r"`grasp` must be one of \['tip_pinch', 'tripod'"):
         plan_grasp(hand, square, grasp="fist")
-    with pytest.raises(SmarthandError, match=r"`grasp` 'tripod' is not planned yet; planned grasps: \['tip_pinch'\]"):
+    with pytest.raises(
+        SmarthandError, match=r"`grasp` 'lateral_pinch' is not planned yet; planned grasps: \['tip_pinch', "
+    ):
+        plan_grasp(hand, square, grasp="lateral_pinch")
+    with pytest.raises(SmarthandError, match=r"^a tripod needs finger\(s\) \['middle'\], which hand 'paper' lacks"):
         plan_grasp(hand, square, grasp="tripod")
 
 

@@ -46,14 +46,19 @@ def add_grasp_parser(sub) -> None:
     p.add_argument(
         "--object",
         choices=["square", *OBJECT_SHAPES],
-        default="square",
-        help="square: the paper's 10 mm square as a cube (default); box (a cube), cylinder, sphere",
+        help="square: the paper's 10 mm square as a cube (a tip pinch's default); box (a cube), cylinder, sphere; "
+        "default the grasp's own object (a hand preset's ball or bar for the multi-finger grasps)",
     )
-    p.add_argument("--size", type=float, help="edge or diameter [m] (default the scenario's square side, 0.01)")
-    # the object's centre: the scenario's square (planar), or the midpoint of the closed fingertips (a hand)
-    p.add_argument("--mass", type=float, default=0.01, help="object mass [kg] (default 0.01)")
-    p.add_argument("--friction", type=float, default=1.0, help="object friction coefficient (default 1)")
-    p.add_argument("--grip-force", type=float, default=1.0, help="grip-force set-point per finger [N] (default 1)")
+    p.add_argument(
+        "--size", type=float, help="edge or diameter [m] (default the grasp's object's; a new shape: the square's side)"
+    )
+    # the object's centre: the scenario's square (planar), the midpoint of the closed fingertips (a hand's pinch),
+    # or the hand preset's pose for the grasp
+    p.add_argument("--mass", type=float, help="object mass [kg] (default the grasp's object's: 0.01 for the square)")
+    p.add_argument("--friction", type=float, help="object friction coefficient (default the grasp's object's: 1)")
+    p.add_argument("--grip-force", type=float, default=1.0,
+                   help="normal-force set-point of the finger pressing hardest [N] (default 1; in a pinch, each "
+                   "finger's; the others' balance it)")  # fmt: skip
     p.add_argument("--grasp", choices=list(GRASP_TYPES), default="tip_pinch", help="grasp type (default tip_pinch)")
     p.add_argument("--controller", default="lqr", help="approach law, a registered controller (default lqr)")
     p.add_argument("--duration", type=float, default=3.0,
@@ -64,16 +69,28 @@ def add_grasp_parser(sub) -> None:
 
 
 def _object(args, scenario):
-    from smarthand.models.mjcf import GraspObject
-    from smarthand.simulation.contact.grasp import default_object_position
+    """The object of ``smarthand grasp``: the grasp's default one (`default_grasp_object`), or the shape asked for
+    at the same place; ``--size``, ``--mass`` and ``--friction`` override its size, mass and friction."""
+    from dataclasses import replace
 
-    at = default_object_position(scenario)
-    size = float(scenario.object_side) if args.size is None else args.size
-    if args.object in ("square", "box"):
-        return GraspObject("box", (size,) * 3, args.mass, args.friction, at, name="square")
-    if args.object == "cylinder":
-        return GraspObject("cylinder", (size, 2 * size), args.mass, args.friction, at, name="cylinder")
-    return GraspObject("sphere", (size,), args.mass, args.friction, at, name="sphere")
+    from smarthand.models.mjcf import GraspObject
+    from smarthand.simulation.contact.grasp import default_grasp_object
+
+    base = default_grasp_object(scenario, args.grasp)
+    shape = "box" if args.object == "square" else args.object
+    if shape is None or shape == base.shape:
+        size = base.size
+        if args.size is not None:  # edge, or diameter (a cylinder keeps its length)
+            size = {"box": (args.size,) * 3, "cylinder": (args.size, base.size[-1])}.get(base.shape, (args.size,))
+        obj = replace(base, size=size)
+    else:
+        size = float(scenario.object_side) if args.size is None else args.size
+        size = {"box": (size,) * 3, "cylinder": (size, 2 * size)}.get(shape, (size,))
+        obj = GraspObject(shape, size, base.mass, base.friction, base.position, name=shape, rpy=base.rpy)
+    return replace(
+        obj, mass=base.mass if args.mass is None else args.mass,
+        friction=base.friction if args.friction is None else args.friction,
+    )  # fmt: skip
 
 
 def grasp_record(result) -> dict:
@@ -98,6 +115,7 @@ def grasp_record(result) -> dict:
         "friction_limit_N": result.friction_limit,
         "weight_balance": result.weight_balance(),
         "grip_force_N": result.grip_force,
+        "grip_forces_N": dict(zip(result.fingers, result.grip_forces)),
         "release_time_s": result.release_time,
         "hold_window_s": result.hold_window,
         "peak_penetration_m": result.peak_penetration,
@@ -198,7 +216,7 @@ def cmd_grasp(args: argparse.Namespace) -> int:
     verdict = "held" if result.held else "NOT held"
     print(
         f"{verdict}: the {obj.shape} moved {1e3 * result.max_displacement:.3g} mm in the {result.hold_window:g} s "
-        f"after its support was removed (grip {result.grip_force:g} N per finger, friction limit "
+        f"after its support was removed (grip {', '.join(f'{f:.3g}' for f in result.grip_forces)} N, friction limit "
         f"{result.friction_limit:.3g} N vs weight {result.weight:.3g} N); wrote {out} (report.html: open it in a "
         "browser)"
     )

@@ -20,10 +20,28 @@ pushes along +x; the other takes the +x face and pushes along -x. For each finge
 The offset :math:`s` is the one nearest the centre (above it first, where the object hangs from the grip axis),
 on a grid of 0.5 mm steps within
 :math:`\pm(h_y - r)` of it (:math:`h_y` the half-height), at which both fingers reach both points within their
-joint limits; if none does, `plan_grasp` refuses with one line naming the finger that cannot reach. Other grasp
-types (tripod, lateral pinch, cylindrical, spherical) are named in `GRASP_TYPES` and refused as not yet planned.
+joint limits; if none does, `plan_grasp` refuses with one line naming the finger that cannot reach.
 A cylinder (axis along the hand frame's z) or a sphere is pinched at its centre height only (``s = 0``, where
-its surface's normal is along x).
+its surface's normal is along x). Both fingers' normal-force shares are 1: the two grip forces are equal and
+opposite.
+
+The other grasp types (``tripod``, ``spherical``, ``cylindrical``; their fingers `grasp_fingers`, or the ones
+given) close each finger onto the object's surface, for a shape and pose of the object
+given in any orientation (`GraspObject.rpy`):
+
+* the **pad target**: the posture nearest the finger's closed posture at which the pad presses `press` into the
+  surface (`smarthand.kinematics.grasp_contacts.surface_posture`); the **contact** is the surface point under
+  the pad and the **normal** the surface's inward normal there;
+* the **approach**: from the posture nearest the target's at which the pad is `clearance` outside the surface
+  (`surface_posture` again), a joint-space cubic to the target (`GraspPlan.straight_approach` is false); a finger
+  that could push along less than a quarter of the normal at the target (`reach_direction`: a planar finger
+  pushes in its plane) is refused;
+* the **normal-force shares**: the most even normal forces that, with at most `friction_margin` of the object's
+  friction coefficient, put no net force or moment on the object (`smarthand.kinematics.grasp_forces`); each
+  finger's grip set-point is its share of the grip force (the largest finger's);
+* the link check of the pinch, where a link may press into the surface as deep as the pad (a distal phalanx
+  closing on a ball meets it along its side); a finger that cannot touch the object, a link through it, or
+  contacts whose forces cannot balance are refused in one line.
 """
 
 from __future__ import annotations
@@ -34,17 +52,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
+from smarthand.kinematics.grasp_contacts import reach_direction, surface_posture
+from smarthand.kinematics.grasp_forces import internal_forces
 from smarthand.kinematics.spatial import fingertip_position, hand_link_points
 from smarthand.kinematics.spatial_ik import spatial_inverse_kinematics
 from smarthand.models.mjcf import GraspObject
 from smarthand.models.spatial import Hand
 
-__all__ = ["GRASP_TYPES", "PLANNED_GRASPS", "FingerGrasp", "GraspPlan", "plan_grasp"]
+__all__ = ["GRASP_TYPES", "PLANNED_GRASPS", "FingerGrasp", "GraspPlan", "grasp_fingers", "plan_grasp"]
 
 #: The grasp types of issue 14.
 GRASP_TYPES = ("tip_pinch", "tripod", "lateral_pinch", "cylindrical", "spherical")
-#: The grasp types `plan_grasp` can plan today.
-PLANNED_GRASPS = ("tip_pinch",)
+#: The grasp types `plan_grasp` can plan.
+PLANNED_GRASPS = ("tip_pinch", "tripod", "cylindrical", "spherical")
+#: The least part of the inward normal a finger must be able to push along (`reach_direction`).
+_MIN_REACH = 0.25
 #: The step of the search over contact heights [m].
 _OFFSET_STEP = 5e-4
 
@@ -74,6 +96,8 @@ class FingerGrasp:
         The inward normal in the finger's base frame.
     q_pre, q_target : ndarray, shape (n,)
         Joint angles placing the fingertip at `pre_contact` and at `target` [rad].
+    share : float
+        The finger's normal force over the grip force (the largest finger's), in (0, 1].
     """
 
     finger: str
@@ -86,6 +110,7 @@ class FingerGrasp:
     normal_base: NDArray[np.float64]
     q_pre: NDArray[np.float64]
     q_target: NDArray[np.float64]
+    share: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -99,7 +124,8 @@ class GraspPlan:
     object : GraspObject
     fingers : tuple of FingerGrasp
     offset : float
-        The contacts' common offset from the faces' centres along the hand frame's y [m].
+        The tip pinch's contacts' common offset from the faces' centres along the hand frame's y [m]; 0 for the
+        other grasps.
     """
 
     grasp: str
@@ -124,16 +150,16 @@ class GraspPlan:
                 return f
         raise SmarthandError(f"`name` must be one of {[f.finger for f in self.fingers]}, got {name!r}")
 
-
-def _box_distance(points: NDArray[np.float64], centre: NDArray[np.float64], half) -> NDArray[np.float64]:
-    """Distance of each point (m, 3) from an axis-aligned box (0 inside)."""
-    outside = np.maximum(np.abs(points - centre) - np.asarray(half), 0.0)
-    return np.linalg.norm(outside, axis=-1)
+    @property
+    def straight_approach(self) -> bool:
+        """Whether each approach is the straight fingertip segment from `FingerGrasp.pre_contact` to
+        `FingerGrasp.target` (the tip pinch), rather than a joint-space cubic from `q_pre` to `q_target`."""
+        return self.grasp == "tip_pinch"
 
 
 def _link_clash(hand: Hand, name: str, q, obj: GraspObject, radius: float, spare: float) -> bool:
-    """Whether a link of finger `name` at `q`, as capsules of `radius`, enters `obj`'s bounding box, leaving out
-    the last `spare` metres before the fingertip (the pad's own contact)."""
+    """Whether a link of finger `name` at `q`, as capsules of `radius`, enters `obj`, leaving out the last `spare`
+    metres before the fingertip (the pad's own contact)."""
     points = hand_link_points(hand, name, q)
     samples = []
     for a, b in zip(points[:-1], points[1:]):
@@ -141,7 +167,7 @@ def _link_clash(hand: Hand, name: str, q, obj: GraspObject, radius: float, spare
         samples.append(a + s * (b - a))
     pts = np.concatenate(samples)
     keep = np.linalg.norm(pts - points[-1], axis=1) > spare
-    return bool(np.any(_box_distance(pts[keep], np.asarray(obj.position), obj.half_extents) < radius))
+    return bool(np.any(obj.signed_distance(pts[keep]) < radius))
 
 
 def _solve(finger, point, initial):
@@ -154,12 +180,13 @@ def plan_grasp(
     obj: GraspObject,
     *,
     grasp: str = "tip_pinch",
-    fingers: tuple[str, str] = ("thumb", "index"),
+    fingers: tuple[str, ...] | None = None,
     initial: dict | None = None,
     pad_radius: float = 1.5e-3,
     clearance: float = 3e-3,
     press: float = 1e-3,
     link_radius: float | None = None,
+    friction_margin: float = 0.5,
 ) -> GraspPlan:
     """Plan a grasp of `obj` by `hand` (see the module docstring).
 
@@ -170,8 +197,8 @@ def plan_grasp(
         Its pose and size in the hand frame.
     grasp : str
         One of `PLANNED_GRASPS` (of `GRASP_TYPES`).
-    fingers : tuple of str, shape (2,)
-        The pinching fingers (default thumb and index).
+    fingers : tuple of str, optional
+        The grasping fingers; default `grasp_fingers` (a tip pinch's are two).
     initial : dict of str to array_like, optional
         Per finger, the joint angles [rad] Newton starts from (they choose the IK branch, e.g. the thumb's
         elbow-up one); default the closed postures given, else zero.
@@ -186,6 +213,8 @@ def plan_grasp(
         of the object's bounding box at the pre-contact or the target posture, away from the pad, is not used
         (the next height is tried; if none clears, the refusal says so). Default: links are not checked (the
         paper's planar fingers, whose links do not collide).
+    friction_margin : float
+        The part of the object's friction coefficient the balance of a multi-finger grasp may use, in (0, 1].
 
     Returns
     -------
@@ -196,25 +225,138 @@ def plan_grasp(
     SmarthandError
         For an unknown grasp type or finger, or a grasp the fingers cannot reach (one line).
     """
+    default = grasp_fingers(hand, grasp)  # checks the grasp type
+    fingers = default if fingers is None else tuple(fingers)
+    if len(set(fingers)) != len(fingers) or len(fingers) < 2 or (grasp == "tip_pinch" and len(fingers) != 2):
+        what = "two" if grasp == "tip_pinch" else "at least two distinct"
+        raise SmarthandError(f"`fingers` of a {grasp} must be {what} names, got {fingers!r}")
+    for name in fingers:
+        if name not in hand.finger_names:
+            raise SmarthandError(f"`fingers` must be among {list(hand.finger_names)}, got {name!r}")
+    if not 0 < friction_margin <= 1:
+        raise SmarthandError(f"`friction_margin` must be in (0, 1], got {friction_margin!r}")
+    initial = {} if initial is None else dict(initial)
+    guesses = {
+        name: np.asarray(initial.get(name, np.zeros(hand.finger(name).n_joints)), dtype=float) for name in fingers
+    }
+    if grasp == "tip_pinch":
+        if any(obj.rpy):
+            raise SmarthandError(f"`obj.rpy` of a tip pinch must be zero (faces along the hand's axes), got {obj.rpy}")
+        return _plan_pinch(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius)
+    return _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, friction_margin)
+
+
+def grasp_fingers(hand: Hand, grasp: str) -> tuple[str, ...]:
+    """The fingers a grasp type uses by default.
+
+    A tip pinch: thumb and index; a tripod: thumb, index and middle; a spherical grasp: those and the ring finger
+    (the five-finger preset's little finger, 37 mm across the palm in its own plane, cannot reach a ball the others
+    hold); a cylindrical grasp: every finger of the hand.
+
+    Parameters
+    ----------
+    hand : Hand
+    grasp : str
+        One of `GRASP_TYPES`.
+
+    Returns
+    -------
+    tuple of str
+
+    Raises
+    ------
+    SmarthandError
+        For a grasp type unknown or not planned, or a hand lacking one of the fingers (one line).
+    """
     if grasp not in GRASP_TYPES:
         raise SmarthandError(f"`grasp` must be one of {list(GRASP_TYPES)}, got {grasp!r}")
     if grasp not in PLANNED_GRASPS:
         raise SmarthandError(f"`grasp` {grasp!r} is not planned yet; planned grasps: {list(PLANNED_GRASPS)}")
-    if len(fingers) != 2:
-        raise SmarthandError(f"`fingers` of a {grasp} must be two names, got {fingers!r}")
+    names = {"tip_pinch": ("thumb", "index"), "lateral_pinch": ("thumb", "index"),
+             "tripod": ("thumb", "index", "middle"),
+             "spherical": ("thumb", "index", "middle", "ring")}.get(grasp, hand.finger_names)  # fmt: skip
+    missing = [n for n in names if n not in hand.finger_names]
+    if missing:
+        raise SmarthandError(
+            f"a {grasp} needs finger(s) {missing}, which hand {hand.name!r} lacks (fingers {list(hand.finger_names)})"
+        )
+    return tuple(names)
+
+
+def _frames(hand: Hand, name: str):
+    mount = hand.mount(name)
+    R, o = mount.rotation, np.asarray(mount.xyz)
+    return (lambda p: R @ p + o), (lambda p: R.T @ (np.asarray(p) - o))
+
+
+def _part(hand, name, contact, normal, pre, target, q_pre, q_target, share=1.0) -> FingerGrasp:
+    _, to_base = _frames(hand, name)
+    R = hand.mount(name).rotation
+    return FingerGrasp(
+        finger=name, contact=_frozen(contact), normal=_frozen(normal), pre_contact=_frozen(pre),
+        target=_frozen(target), pre_contact_base=_frozen(to_base(pre)), target_base=_frozen(to_base(target)),
+        normal_base=_frozen(R.T @ normal), q_pre=_frozen(q_pre), q_target=_frozen(q_target), share=float(share),
+    )  # fmt: skip
+
+
+def _where(obj: GraspObject) -> str:
+    return f"the {obj.shape} at {tuple(round(v, 6) for v in obj.position)} m"
+
+
+def _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, margin) -> GraspPlan:
+    """Close each finger onto the surface; the forces' shares from the balance (module docstring)."""
+    found = []
     for name in fingers:
-        if name not in hand.finger_names:
-            raise SmarthandError(f"`fingers` must be among {list(hand.finger_names)}, got {name!r}")
-    initial = {} if initial is None else dict(initial)
+        chain, mount = hand.finger(name), hand.mount(name)
+        to_hand, to_base = _frames(hand, name)
+        q_target = surface_posture(chain, mount, obj, pad_radius - press, guesses[name])
+        if q_target is None:
+            raise SmarthandError(
+                f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} cannot touch the object within its "
+                "joint limits"
+            )
+        target = to_hand(fingertip_position(chain, q_target))
+        n = -obj.surface_normal(target)
+        reach = reach_direction(chain, mount, q_target, n)
+        if float(reach @ n) < _MIN_REACH:
+            raise SmarthandError(
+                f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} could push along only "
+                f"{float(reach @ n):.2f} of the contact's normal (at least {_MIN_REACH:.2f})"
+            )
+        q_pre = surface_posture(chain, mount, obj, pad_radius + clearance, q_target)
+        if q_pre is None:
+            raise SmarthandError(
+                f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} cannot open to "
+                f"{clearance * 1e3:g} mm outside the object"
+            )
+        pre = to_hand(fingertip_position(chain, q_pre))
+        if link_radius is not None and any(  # a link may press into the surface as deep as the pad
+            _link_clash(hand, name, q, obj, link_radius - press, pad_radius + link_radius) for q in (q_pre, q_target)
+        ):
+            raise SmarthandError(
+                f"the {grasp} of {_where(obj)} is unreachable: the links of finger {name!r} would pass through "
+                "the object"
+            )
+        found.append((name, target + pad_radius * n, n, pre, target, q_pre, q_target))
+    try:
+        forces = internal_forces([f[1] for f in found], [f[2] for f in found], obj.position, margin * obj.friction)
+    except SmarthandError as exc:
+        raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
+    parts = tuple(_part(hand, *f, share=share) for f, share in zip(found, forces.shares))
+    return GraspPlan(grasp, obj, parts, 0.0)
+
+
+def _plan_pinch(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius) -> GraspPlan:
+    """The tip pinch (module docstring)."""
+    grasp = "tip_pinch"
     chains = {name: hand.finger(name) for name in fingers}
-    mounts = {name: hand.mounts[hand.finger_names.index(name)] for name in fingers}
-    guesses = {name: np.asarray(initial.get(name, np.zeros(chains[name].n_joints)), dtype=float) for name in fingers}
+    frames = {name: _frames(hand, name) for name in fingers}
 
     def to_hand(name, p):
-        return mounts[name].rotation @ p + np.asarray(mounts[name].xyz)
+        return frames[name][0](p)
 
     def to_base(name, p):
-        return mounts[name].rotation.T @ (np.asarray(p) - np.asarray(mounts[name].xyz))
+        return frames[name][1](p)
 
     # the finger closing further along -x takes the -x face
     closed_x = {name: to_hand(name, fingertip_position(chains[name], guesses[name]))[0] for name in fingers}
@@ -245,24 +387,18 @@ def plan_grasp(
             ):
                 clashes[name] = clashes.get(name, 0) + 1
                 break
-            R = mounts[name].rotation
-            parts.append(FingerGrasp(
-                finger=name, contact=_frozen(contact), normal=_frozen(n), pre_contact=_frozen(pre),
-                target=_frozen(target), pre_contact_base=_frozen(to_base(name, pre)),
-                target_base=_frozen(to_base(name, target)), normal_base=_frozen(R.T @ n), q_pre=_frozen(q_pre),
-                q_target=_frozen(q_target),
-            ))  # fmt: skip
+            parts.append(_part(hand, name, contact, n, pre, target, q_pre, q_target))
         if len(parts) == 2:
             order = {name: parts[i] for i, name in enumerate((minus, plus))}
             return GraspPlan(grasp, obj, tuple(order[name] for name in fingers), float(s))
     if not failed:
         worst = max(clashes, key=clashes.get)
         raise SmarthandError(
-            f"the {grasp} of the {obj.shape} at {tuple(round(v, 6) for v in obj.position)} m is unreachable: the "
+            f"the {grasp} of {_where(obj)} is unreachable: the "
             f"links of finger {worst!r} would pass through the object at every height its pad reaches"
         )
     worst = max(failed, key=failed.get)
     raise SmarthandError(
-        f"the {grasp} of the {obj.shape} at {tuple(round(v, 6) for v in obj.position)} m is unreachable: finger "
+        f"the {grasp} of {_where(obj)} is unreachable: finger "
         f"{worst!r} cannot place its pad on the object's face within its joint limits at any height"
     )

@@ -51,10 +51,11 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from smarthand._validation import SmarthandError
 from smarthand.models.scenario import Scenario
-from smarthand.models.spatial import Hand, SpatialFinger
+from smarthand.models.spatial import Hand, SpatialFinger, rpy_matrix
 from smarthand.models.urdf import mimic_joints
 
 __all__ = [
@@ -182,16 +183,19 @@ class GraspObject:
     ----------
     shape : {"box", "cylinder", "sphere"}
     size : tuple of float
-        A box's full edge lengths (3,) [m]; a cylinder's (diameter, height) [m], its axis along the hand
-        frame's z; a sphere's (diameter,) [m].
+        A box's full edge lengths (3,) [m] along its own axes; a cylinder's (diameter, height) [m], its axis
+        along its own z; a sphere's (diameter,) [m].
     mass : float
         [kg], > 0.
     friction : float
         Sliding friction coefficient, > 0.
     position : tuple of float, shape (3,)
-        The centre in the hand frame [m] (the object's axes are the hand frame's).
+        The centre in the hand frame [m].
     name : str
         The MuJoCo body's name, default ``"object"``.
+    rpy : tuple of float, shape (3,)
+        The object's axes in the hand frame as URDF's roll-pitch-yaw [rad] (`smarthand.models.spatial.rpy_matrix`);
+        default aligned with the hand frame's (e.g. ``(pi/2, 0, 0)`` lays a cylinder's axis along the hand's y).
     """
 
     shape: str
@@ -200,6 +204,7 @@ class GraspObject:
     friction: float
     position: tuple[float, float, float]
     name: str = "object"
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         set_ = object.__setattr__
@@ -217,10 +222,59 @@ class GraspObject:
         set_(self, "position", pos)
         if not isinstance(self.name, str) or not self.name:
             raise SmarthandError(f"`name` must be a non-empty string, got {self.name!r}")
+        rpy = tuple(float(v) for v in self.rpy)
+        if len(rpy) != 3 or not all(math.isfinite(v) for v in rpy):
+            raise SmarthandError(f"`rpy` must be 3 finite angles [rad], got {self.rpy!r}")
+        set_(self, "rpy", rpy)
+
+    @property
+    def rotation(self) -> NDArray[np.float64]:
+        """The rotation hand <- object, ``rpy_matrix(rpy)``, shape (3, 3)."""
+        return rpy_matrix(self.rpy)
+
+    def signed_distance(self, points: ArrayLike) -> NDArray[np.float64]:
+        """The signed distance of points from the object's surface (negative inside) [m].
+
+        Parameters
+        ----------
+        points : array_like, shape (..., 3)
+            Points in the hand frame [m].
+
+        Returns
+        -------
+        ndarray, shape (...)
+        """
+        x = (np.asarray(points, dtype=float) - np.asarray(self.position)) @ self.rotation
+        if self.shape == "sphere":
+            return np.linalg.norm(x, axis=-1) - 0.5 * self.size[0]
+        if self.shape == "cylinder":
+            d = np.stack(
+                [np.hypot(x[..., 0], x[..., 1]) - 0.5 * self.size[0], np.abs(x[..., 2]) - 0.5 * self.size[1]], -1
+            )
+        else:
+            d = np.abs(x) - np.asarray(self.half_extents)
+        return np.linalg.norm(np.maximum(d, 0.0), axis=-1) + np.minimum(d.max(axis=-1), 0.0)
+
+    def surface_normal(self, point: ArrayLike) -> NDArray[np.float64]:
+        """The outward unit normal of the surface nearest `point` (the gradient of `signed_distance`).
+
+        Parameters
+        ----------
+        point : array_like, shape (3,)
+            A point outside the object, in the hand frame [m].
+
+        Returns
+        -------
+        ndarray, shape (3,)
+        """
+        p = np.asarray(point, dtype=float)
+        h = 1e-7  # central differences: the distance is piecewise linear or spherical, exact to ~1e-9
+        g = np.array([self.signed_distance(p + h * e) - self.signed_distance(p - h * e) for e in np.eye(3)])
+        return g / np.linalg.norm(g)
 
     @property
     def half_extents(self) -> tuple[float, float, float]:
-        """Half the object's extent along the hand frame's x, y, z [m]."""
+        """Half the object's extent along its own x, y, z (the hand frame's where ``rpy`` is zero) [m]."""
         if self.shape == "box":
             return tuple(0.5 * s for s in self.size)
         if self.shape == "cylinder":
@@ -359,7 +413,9 @@ def _write_finger(parent: ET.Element, finger: SpatialFinger, settings: MujocoSet
 def _write_object(world: ET.Element, obj: GraspObject, hand: Hand, settings: MujocoSettings) -> None:
     R = hand.rotation
     pos = R @ np.asarray(obj.position)
-    body = ET.SubElement(world, "body", name=obj.name, pos=_floats(pos), quat=_floats(rotation_quaternion(R)))
+    body = ET.SubElement(
+        world, "body", name=obj.name, pos=_floats(pos), quat=_floats(rotation_quaternion(R @ obj.rotation))
+    )
     ET.SubElement(body, "freejoint", name=f"{obj.name}_free")
     ET.SubElement(body, "inertial", pos="0 0 0", mass=repr(obj.mass), diaginertia=_floats(obj.inertia))
     if obj.shape == "box":

@@ -48,8 +48,11 @@ def plot_grasp(result, *, fig=None):
         for switches in result.switches:
             for ts, phase in switches[1:]:
                 ax.axvline(ts, color="g" if phase == "contact" else "r", lw=0.6, ls="--")
-    ax_f.set_title(f"{' + '.join(result.fingers)} pinch, {result.grip_force:g} N grip, {1e3 * result.object_mass:g} g "
-                   f"object; support removed at {result.release_time:g} s (grey)")  # fmt: skip
+    grasp = result.info.get("grasp", "tip_pinch").replace("_", " ")
+    who = " + ".join(result.fingers) if len(result.fingers) <= 2 else f"{len(result.fingers)} fingers"
+    ax_f.set_title(f"{grasp} ({who}), {result.grip_force:g} N grip, {1e3 * result.object_mass:g} g "
+                   f"{result.info.get('object', 'object')}; support removed at {result.release_time:g} s (grey)",
+                   fontsize=10)  # fmt: skip
     fig.tight_layout()
     return fig
 

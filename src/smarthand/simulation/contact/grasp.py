@@ -22,15 +22,17 @@ from __future__ import annotations
 
 import time as _time
 from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
 from smarthand._validation import SmarthandError
 from smarthand.control.controllers import make_controller
 from smarthand.control.grasp import PHASES, GraspController, GripParameters, SampledLaw
-from smarthand.kinematics.grasp import plan_grasp
+from smarthand.kinematics.grasp import grasp_fingers, plan_grasp
 from smarthand.kinematics.reference import joint_reference
 from smarthand.kinematics.spatial import fingertip_position
+from smarthand.models.grasp_objects import grasp_object
 from smarthand.models.hand_presets import scenario_hand
 from smarthand.models.mjcf import GraspObject, MujocoSettings, square_object
 from smarthand.models.scenario import Scenario
@@ -39,7 +41,7 @@ from smarthand.simulation.contact.result import GraspResult
 from smarthand.simulation.preparation import scenario_reference
 from smarthand.trajectory.cubic import cubic_trajectory
 
-__all__ = ["default_object_position", "simulate_grasp"]
+__all__ = ["default_grasp_object", "default_object_position", "simulate_grasp"]
 
 
 def _positive(value, name: str) -> float:
@@ -77,6 +79,37 @@ def default_object_position(scenario: Scenario, fingers: Sequence[str] = ("thumb
     return tuple(float(v) for v in np.mean(tips, axis=0))
 
 
+def default_grasp_object(scenario: Scenario, grasp: str = "tip_pinch", fingers: Sequence[str] = ("thumb", "index")):
+    """The object a grasp takes by default.
+
+    A tip pinch: the scenario's square as a cube (10 g, friction 1) at `default_object_position`. The other grasps:
+    the hand preset's object for the grasp (`smarthand.models.grasp_objects.grasp_object`).
+
+    Parameters
+    ----------
+    scenario : Scenario
+    grasp : str
+        A grasp type.
+    fingers : sequence of str
+        The grasping fingers (where a tip pinch puts its square).
+
+    Returns
+    -------
+    GraspObject
+
+    Raises
+    ------
+    SmarthandError
+        Where the hand has no object for the grasp (one line).
+    """
+    hand = scenario_hand(scenario)
+    grasp_fingers(hand, grasp)  # the grasp type and the hand's fingers first
+    if grasp == "tip_pinch":
+        side = float(scenario.object_side)
+        return GraspObject("box", (side,) * 3, 0.01, 1.0, default_object_position(scenario, fingers), name="square")
+    return grasp_object(hand.name, grasp)
+
+
 def _finger_forces(plant: MujocoPlant, obj_geom: int, fingers: Sequence[str], force6: np.ndarray):
     """Per finger (normal, friction) on the object [N], the net force on the object (world) and the deepest
     penetration [m]."""
@@ -107,7 +140,7 @@ def simulate_grasp(
     scenario: Scenario,
     *,
     obj: GraspObject | None = None,
-    fingers: tuple[str, str] = ("thumb", "index"),
+    fingers: tuple[str, ...] | None = None,
     grasp: str = "tip_pinch",
     controller: str = "lqr",
     grip: GripParameters | None = None,
@@ -126,9 +159,10 @@ def simulate_grasp(
     scenario : Scenario
         Its hand (`smarthand.models.hand_presets.scenario_hand`) and its controllers' gains.
     obj : GraspObject, optional
-        Default the scenario's square as a cube (10 g, friction 1) at `default_object_position`.
-    fingers : tuple of str, shape (2,)
-        The grasping fingers.
+        Default: for a tip pinch the scenario's square as a cube (10 g, friction 1) at `default_object_position`;
+        for the other grasps the hand preset's object for the grasp (`smarthand.models.grasp_objects`).
+    fingers : tuple of str, optional
+        The grasping fingers; default the grasp type's (`smarthand.kinematics.grasp.grasp_fingers`).
     grasp : str
         A grasp type of `smarthand.kinematics.grasp.PLANNED_GRASPS`.
     controller : str
@@ -140,9 +174,12 @@ def simulate_grasp(
     approach_time, release_time, hold_time : float
         The approach's duration, the support's removal, the hold after it [s] (``release_time >= approach_time``).
     link_collisions : bool, optional
-        Whether the links' capsules touch the object. Default: not for a planar scenario (the paper's two fingers
-        rise from one base below the square, so with the pads on its side faces both distal links pass through its
-        lower corners: the paper's fingers are lines, not bodies), yes for a hand.
+        Whether the links' capsules touch the object. Default: yes for a hand's tip pinch; not for a planar
+        scenario (the paper's two fingers rise from one base below the square, so with the pads on its side faces
+        both distal links pass through its lower corners: the paper's fingers are lines, not bodies), nor for the
+        multi-finger grasps (a pad at the tip of a finger curled round a ball or a bar puts the distal or middle
+        link through it, where a human finger meets it with the volar side of its phalanges: only the pads
+        touch, and the plan does not check the links).
     picture : bool
         Render the final state offscreen into ``GraspResult.image`` (set ``MUJOCO_GL=egl`` before MuJoCo is first
         imported); where rendering fails, ``info["render_note"]`` says why and the run is kept.
@@ -164,15 +201,15 @@ def simulate_grasp(
     hold_time = _positive(hold_time, "hold_time")
     if release_time < approach_time:
         raise SmarthandError(f"`release_time` must be >= `approach_time` {approach_time} s, got {release_time} s")
-    if obj is None:
-        side = float(scenario.object_side)
-        obj = GraspObject("box", (side,) * 3, 0.01, 1.0, default_object_position(scenario, fingers), name="square")
     grip = GripParameters() if grip is None else grip
     settings = MujocoSettings() if settings is None else settings
     hand = scenario_hand(scenario)
+    fingers = grasp_fingers(hand, grasp) if fingers is None else tuple(fingers)
+    if obj is None:
+        obj = default_grasp_object(scenario, grasp, fingers)
     closed = {name: scenario_reference(scenario, name)(scenario.tf)[0] for name in fingers}
     if link_collisions is None:
-        link_collisions = scenario.hand is not None
+        link_collisions = scenario.hand is not None and grasp == "tip_pinch"
     plan = plan_grasp(
         hand, obj, grasp=grasp, fingers=fingers, initial=closed, pad_radius=settings.pad_radius,
         link_radius=settings.link_radius if link_collisions else None,
@@ -184,10 +221,15 @@ def simulate_grasp(
         name = part.finger
         chain = hand.finger(name)
         zero = np.zeros(3)
-        path = cubic_trajectory(0.0, part.pre_contact_base, zero, approach_time, part.target_base, zero)
-        reference = joint_reference(chain, path)
+        if plan.straight_approach:
+            path = cubic_trajectory(0.0, part.pre_contact_base, zero, approach_time, part.target_base, zero)
+            reference = joint_reference(chain, path)
+        else:
+            rest = np.zeros(chain.n_joints)
+            reference = cubic_trajectory(0.0, part.q_pre, rest, approach_time, part.q_target, rest).evaluate
         law = SampledLaw(make_controller(controller, scenario, name), reference)
-        laws[name] = GraspController(chain, scenario.gravity_vector(name), law, part.normal_base, grip)
+        own = replace(grip, grip_force=grip.grip_force * part.share)
+        laws[name] = GraspController(chain, scenario.gravity_vector(name), law, part.normal_base, own)
         plant.set_state(name, part.q_pre, np.zeros(chain.n_joints))
     plant.forward()
     steps = round((release_time + hold_time) / h)
@@ -213,7 +255,10 @@ def simulate_grasp(
     every = None if frame_period is None else max(1, round(_positive(frame_period, "frame_period") / h))
     if picture or every is not None:
         try:
-            camera = OffscreenCamera(plant, lookat=plant.data.xpos[body], distance=0.1, azimuth=90.0, elevation=-10.0)
+            distance = max(0.1, 0.05 + 4.0 * max(obj.half_extents))  # the paper's square 0.1 m, a 50 mm ball 0.15 m
+            camera = OffscreenCamera(
+                plant, lookat=plant.data.xpos[body], distance=distance, azimuth=90.0, elevation=-10.0
+            )
         except SmarthandError as exc:
             note = {"render_note": str(exc)}
     start = _time.perf_counter()
@@ -259,4 +304,5 @@ def simulate_grasp(
               "grasp": grasp, "object": obj.shape, **note},
         image=image,
         frames=tuple(frames),
+        shares=tuple(part.share for part in plan.fingers),
     )  # fmt: skip

@@ -45,7 +45,7 @@ class GraspResult:
     hold_window : float
         The hold's measurement window after the release [s].
     grip_force : float
-        The set-point [N].
+        The set-point [N] of the finger pressing hardest (every finger's in a pinch).
     object_mass : float
         [kg].
     gravity : float
@@ -59,6 +59,9 @@ class GraspResult:
         An offscreen picture of the final state (the held object), if one was asked for and could be rendered.
     frames : tuple of ndarray of uint8, each shape (h, w, 3)
         Offscreen frames every ``frame_period`` s, if asked for (and rendering works); wall time includes them.
+    shares : tuple of float
+        Per finger, its normal-force set-point over `grip_force` (`smarthand.kinematics.grasp.FingerGrasp.share`);
+        default all 1.
     """
 
     fingers: tuple[str, ...]
@@ -85,6 +88,16 @@ class GraspResult:
     info: dict = field(default_factory=dict)
     image: NDArray[np.uint8] | None = None
     frames: tuple[NDArray[np.uint8], ...] = ()
+    shares: tuple[float, ...] = ()
+
+    def __post_init__(self) -> None:
+        if not self.shares:
+            object.__setattr__(self, "shares", (1.0,) * len(self.fingers))
+
+    @property
+    def grip_forces(self) -> tuple[float, ...]:
+        """Per finger, its normal-force set-point [N]."""
+        return tuple(self.grip_force * s for s in self.shares)
 
     @property
     def _after(self) -> NDArray[np.bool_]:
@@ -115,8 +128,9 @@ class GraspResult:
 
     @property
     def friction_limit(self) -> float:
-        """The closed form :math:`\\mu \\sum F_{grip}` against which the weight :math:`m g` must be held [N]."""
-        return self.friction * self.grip_force * len(self.fingers)
+        """The closed form :math:`\\mu \\sum_i F_i` (the fingers' set-points) against which the weight
+        :math:`m g` must be held [N]."""
+        return self.friction * sum(self.grip_forces)
 
     @property
     def weight(self) -> float:

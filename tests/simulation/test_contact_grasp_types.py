@@ -1,0 +1,72 @@
+r"""The five-finger preset's multi-finger grasps in MuJoCo: each holds its object, and a too-weak grip drops it.
+
+Oracles and tolerances:
+
+* The plan: every finger's pad target at the asked depth in the object (signed distance = pad radius - press, to
+  1e-9 m), its contact normal the surface's, and the normal-force shares balance: with the planned friction
+  (half the object's coefficient) the contact forces have no net force or moment (1e-9).
+* Holding (issue 14's "each grasp type of the five-finger preset holds a suitable object"): with a 1 N grip the
+  tripod's 30 mm ball (10 g), the spherical grasp's 50 mm ball (30 g) and the cylindrical grasp's 30 mm bar
+  (30 g) move at most 1 mm in the 2 s after their support is removed (measured 0.23, 0.013 and 0.26 mm); every
+  finger switches to contact once and stays; the net contact force balances the weight to 1 %; the couplings
+  hold to 1e-3 rad. Only the pads touch the object (`simulate_grasp`'s `link_collisions`; see docs/grasping.md).
+* Dropping: with a 0.02 N grip, :math:`\mu \sum_i F_i` (0.06-0.1 N) is below the weight (0.098-0.29 N) and the
+  object falls (more than 10 mm in 1 s): the hold test can fail.
+"""
+
+from __future__ import annotations
+
+import os
+
+import numpy as np
+import pytest
+
+pytest.importorskip("mujoco")
+os.environ.setdefault("MUJOCO_GL", "egl")
+
+from smarthand.control.grasp import GripParameters  # noqa: E402
+from smarthand.kinematics.grasp import grasp_fingers, plan_grasp  # noqa: E402
+from smarthand.kinematics.grasp_forces import internal_forces  # noqa: E402
+from smarthand.models import load_scenario  # noqa: E402
+from smarthand.models.grasp_objects import grasp_object  # noqa: E402
+from smarthand.simulation import scenario_reference  # noqa: E402
+from smarthand.simulation.contact import simulate_grasp  # noqa: E402
+
+GRASPS = ("tripod", "spherical", "cylindrical")
+
+
+@pytest.fixture(scope="module")
+def five():
+    return load_scenario(None, preset="five-finger")
+
+
+@pytest.mark.parametrize("grasp", GRASPS)
+def test_the_plan_touches_the_surface_and_balances(five, grasp):
+    hand, obj = five.hand, grasp_object("five-finger", grasp)
+    closed = {n: scenario_reference(five, n)(five.tf)[0] for n in grasp_fingers(hand, grasp)}
+    plan = plan_grasp(hand, obj, grasp=grasp, initial=closed)
+    assert tuple(f.finger for f in plan.fingers) == grasp_fingers(hand, grasp)
+    for part in plan.fingers:
+        assert abs(float(obj.signed_distance(part.target)) - (1.5e-3 - 1e-3)) < 1e-9
+        np.testing.assert_allclose(part.normal, -obj.surface_normal(part.target), atol=1e-6)
+        assert 0 < part.share <= 1
+    shares = internal_forces([f.contact for f in plan.fingers], [f.normal for f in plan.fingers], obj.position, 0.5)
+    np.testing.assert_allclose(shares.shares, [f.share for f in plan.fingers], atol=1e-12)
+    assert max(f.share for f in plan.fingers) == 1.0
+
+
+@pytest.mark.parametrize("grasp", GRASPS)
+def test_each_grasp_holds_its_object(five, grasp):
+    r = simulate_grasp(five, grasp=grasp)
+    assert r.held and r.max_displacement <= 1e-3, r.max_displacement
+    assert r.weight_balance() <= 0.01
+    assert r.coupling_error.max() <= 1e-3
+    assert all([p for _, p in s] == ["approach", "contact"] for s in r.switches)
+    assert len(r.fingers) == len(grasp_fingers(five.hand, grasp))
+
+
+@pytest.mark.parametrize("grasp", GRASPS)
+def test_a_grip_too_weak_drops_the_object(five, grasp):
+    r = simulate_grasp(five, grasp=grasp, grip=GripParameters(grip_force=0.02), hold_time=1.0)
+    assert r.friction_limit < r.weight
+    assert not r.held and r.max_displacement > 0.01
