@@ -93,6 +93,13 @@ def _object(args, scenario):
     )  # fmt: skip
 
 
+def _object_record(obj) -> dict | None:
+    if obj is None:
+        return None
+    return {"name": obj.name, "shape": obj.shape, "size_m": list(obj.size), "mass_kg": obj.mass,
+            "friction": obj.friction, "position_m": list(obj.position), "rpy_rad": list(obj.rpy)}  # fmt: skip
+
+
 def grasp_record(result) -> dict:
     """The record of `grasp.json` from a `GraspResult` (without provenance).
 
@@ -116,6 +123,7 @@ def grasp_record(result) -> dict:
         "weight_balance": result.weight_balance(),
         "grip_force_N": result.grip_force,
         "grip_forces_N": dict(zip(result.fingers, result.grip_forces)),
+        "object": _object_record(result.object),
         "release_time_s": result.release_time,
         "hold_window_s": result.hold_window,
         "peak_penetration_m": result.peak_penetration,

@@ -39,9 +39,15 @@ given in any orientation (`GraspObject.rpy`):
 * the **normal-force shares**: the most even normal forces that, with at most `friction_margin` of the object's
   friction coefficient, put no net force or moment on the object (`smarthand.kinematics.grasp_forces`); each
   finger's grip set-point is its share of the grip force (the largest finger's);
-* the link check of the pinch, where a link may press into the surface as deep as the pad (a distal phalanx
-  closing on a ball meets it along its side); a finger that cannot touch the object, a link through it, or
-  contacts whose forces cannot balance are refused in one line.
+* where `link_radius` is given, the link check of the pinch, except over the last `_PAD_LENGTH` (6 mm) of the
+  distal link, which may touch the object just behind the pad (a distal phalanx closing on a ball meets it along
+  its volar side); a finger that cannot touch the object, a link through it, or contacts whose forces cannot
+  balance are refused in one line.
+
+The lateral pinch (the thumb's pad pressing a flat object against the side of the index) is named and refused as
+not yet planned: the five-finger preset's thumb (its IP joint flexing one way, q2 in [-80, 0] deg) reaches a plate
+laid against the index's radial side only with its IP joint on the index's side of the plate, so that its distal
+link would cross the plate (docs/grasping.md).
 """
 
 from __future__ import annotations
@@ -67,6 +73,9 @@ GRASP_TYPES = ("tip_pinch", "tripod", "lateral_pinch", "cylindrical", "spherical
 PLANNED_GRASPS = ("tip_pinch", "tripod", "cylindrical", "spherical")
 #: The least part of the inward normal a finger must be able to push along (`reach_direction`).
 _MIN_REACH = 0.25
+#: How far behind the fingertip a multi-finger grasp's distal link may touch the object (a fingertip pad's length,
+#: our estimate) [m].
+_PAD_LENGTH = 6e-3
 #: The step of the search over contact heights [m].
 _OFFSET_STEP = 5e-4
 
@@ -303,47 +312,51 @@ def _where(obj: GraspObject) -> str:
     return f"the {obj.shape} at {tuple(round(v, 6) for v in obj.position)} m"
 
 
+def _close_onto(hand, obj, grasp, name, guess, pad_radius, clearance, press, link_radius):
+    """One finger closed onto the surface: (name, contact, normal, pre, target, q_pre, q_target)."""
+    chain, mount = hand.finger(name), hand.mount(name)
+    to_hand, _ = _frames(hand, name)
+    q_target = surface_posture(chain, mount, obj, pad_radius - press, guess)
+    if q_target is None:
+        raise SmarthandError(
+            f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} cannot touch the object within its "
+            "joint limits"
+        )
+    target = to_hand(fingertip_position(chain, q_target))
+    n = -obj.surface_normal(target)
+    reach = reach_direction(chain, mount, q_target, n)
+    if float(reach @ n) < _MIN_REACH:
+        raise SmarthandError(
+            f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} could push along only "
+            f"{float(reach @ n):.2f} of the contact's normal (at least {_MIN_REACH:.2f})"
+        )
+    q_pre = surface_posture(chain, mount, obj, pad_radius + clearance, q_target)
+    if q_pre is None:
+        raise SmarthandError(
+            f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} cannot open to "
+            f"{clearance * 1e3:g} mm outside the object"
+        )
+    pre = to_hand(fingertip_position(chain, q_pre))
+    if link_radius is not None and any(  # the distal link may touch the object just behind the pad
+        _link_clash(hand, name, q, obj, link_radius, _PAD_LENGTH) for q in (q_pre, q_target)
+    ):
+        raise SmarthandError(
+            f"the {grasp} of {_where(obj)} is unreachable: the links of finger {name!r} would pass through the object"
+        )
+    return name, target + pad_radius * n, n, pre, target, q_pre, q_target
+
+
 def _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, margin) -> GraspPlan:
     """Close each finger onto the surface; the forces' shares from the balance (module docstring)."""
-    found = []
-    for name in fingers:
-        chain, mount = hand.finger(name), hand.mount(name)
-        to_hand, to_base = _frames(hand, name)
-        q_target = surface_posture(chain, mount, obj, pad_radius - press, guesses[name])
-        if q_target is None:
-            raise SmarthandError(
-                f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} cannot touch the object within its "
-                "joint limits"
-            )
-        target = to_hand(fingertip_position(chain, q_target))
-        n = -obj.surface_normal(target)
-        reach = reach_direction(chain, mount, q_target, n)
-        if float(reach @ n) < _MIN_REACH:
-            raise SmarthandError(
-                f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} could push along only "
-                f"{float(reach @ n):.2f} of the contact's normal (at least {_MIN_REACH:.2f})"
-            )
-        q_pre = surface_posture(chain, mount, obj, pad_radius + clearance, q_target)
-        if q_pre is None:
-            raise SmarthandError(
-                f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} cannot open to "
-                f"{clearance * 1e3:g} mm outside the object"
-            )
-        pre = to_hand(fingertip_position(chain, q_pre))
-        if link_radius is not None and any(  # a link may press into the surface as deep as the pad
-            _link_clash(hand, name, q, obj, link_radius - press, pad_radius + link_radius) for q in (q_pre, q_target)
-        ):
-            raise SmarthandError(
-                f"the {grasp} of {_where(obj)} is unreachable: the links of finger {name!r} would pass through "
-                "the object"
-            )
-        found.append((name, target + pad_radius * n, n, pre, target, q_pre, q_target))
+    found = [
+        _close_onto(hand, obj, grasp, name, guesses[name], pad_radius, clearance, press, link_radius)
+        for name in fingers
+    ]
     try:
-        forces = internal_forces([f[1] for f in found], [f[2] for f in found], obj.position, margin * obj.friction)
+        shares = internal_forces([f[1] for f in found], [f[2] for f in found], obj.position, margin * obj.friction)
     except SmarthandError as exc:
         raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
-    parts = tuple(_part(hand, *f, share=share) for f, share in zip(found, forces.shares))
-    return GraspPlan(grasp, obj, parts, 0.0)
+    return GraspPlan(grasp, obj, tuple(_part(hand, *f, share=share) for f, share in zip(found, shares.shares)), 0.0)
 
 
 def _plan_pinch(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius) -> GraspPlan:

@@ -172,7 +172,7 @@ def grasp_headline_html(record: Mapping[str, Any]) -> str:
     moved = record.get("max_displacement_m")
     mm = "n/a" if moved is None else f"{1e3 * float(moved):.3g}"
     slip = record.get("slip_m")
-    obj = _e(args.get("object", "object"))
+    obj = _e((record.get("object") or {}).get("name") or args.get("object") or "object")
     verdict = "held" if held else "NOT held"
     items = [
         f'<li class="{"good" if held else "bad"}"><b>The {obj} is {verdict}</b>: it moved <b>{mm} mm</b> in the '
@@ -274,16 +274,31 @@ def grasp_plant_html(record: Mapping[str, Any]) -> str:
     str
     """
     args = record.get("arguments") or {}
-    size = args.get("size")
-    side = ((record.get("scenario") or {}).get("figures") or {}).get("object_side")
-    rows = [
-        ["object", _e(args.get("object", "?"))],
-        ["edge or diameter [m]", _num(size) if size is not None else f"{_num(side)} (the scenario's square side)"],
-        ["mass [kg]", _num(args.get("mass"))],
-        ["friction coefficient", _num(args.get("friction"))],
+    obj = record.get("object")
+    if obj:
+        rows = [
+            ["object", _e(f"{obj['name']} ({obj['shape']})")],
+            ["size [m]", _e(", ".join(_num(v) for v in obj["size_m"]))],
+            ["mass [kg]", _num(obj["mass_kg"])],
+            ["friction coefficient", _num(obj["friction"])],
+        ]
+    else:  # a record from before the object was recorded
+        size = args.get("size")
+        side = ((record.get("scenario") or {}).get("figures") or {}).get("object_side")
+        rows = [
+            ["object", _e(args.get("object", "?"))],
+            ["edge or diameter [m]", _num(size) if size is not None else f"{_num(side)} (the scenario's square side)"],
+            ["mass [kg]", _num(args.get("mass"))],
+            ["friction coefficient", _num(args.get("friction"))],
+        ]
+    rows += [
         ["grasp", _e(args.get("grasp", "?"))],
         ["approach law", _e(_label(str(record.get("controller", args.get("controller", "?")))))],
-        ["grip-force set-point per finger [N]", _num(record.get("grip_force_N"))],
+        [
+            "grip-force set-point [N]",
+            _e(", ".join(f"{k} {_num(v)}" for k, v in (record.get("grip_forces_N") or {}).items()))
+            or _num(record.get("grip_force_N")),
+        ],
         ["simulated time [s]", _num(args.get("duration"))],
         ["phases", _e(", ".join(record.get("phases") or []))],
     ]

@@ -305,4 +305,5 @@ def simulate_grasp(
         image=image,
         frames=tuple(frames),
         shares=tuple(part.share for part in plan.fingers),
+        object=obj,
     )  # fmt: skip

@@ -7,6 +7,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand.models.mjcf import GraspObject
+
 __all__ = ["GraspResult"]
 
 
@@ -62,6 +64,8 @@ class GraspResult:
     shares : tuple of float
         Per finger, its normal-force set-point over `grip_force` (`smarthand.kinematics.grasp.FingerGrasp.share`);
         default all 1.
+    object : GraspObject or None
+        The object grasped (its shape, size, mass, friction and initial pose).
     """
 
     fingers: tuple[str, ...]
@@ -89,6 +93,7 @@ class GraspResult:
     image: NDArray[np.uint8] | None = None
     frames: tuple[NDArray[np.uint8], ...] = ()
     shares: tuple[float, ...] = ()
+    object: GraspObject | None = None
 
     def __post_init__(self) -> None:
         if not self.shares:
