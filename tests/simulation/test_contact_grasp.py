@@ -9,7 +9,9 @@ Oracles and tolerances:
   never switches (no chattering), one held for the dwell switches once, and the release needs the force below the
   lower threshold (hysteresis).
 * Contact law at rest (closed form): with the finger at rest at its latched point, the torque is
-  :math:`G(q) + J^T F_d n` to 1e-15 N m.
+  :math:`G(q) + J^T F_d n` to 1e-15 N m; in motion, off the latched point and with the force loop's integral, it is
+  the module docstring's formula with :math:`b`, :math:`x`, :math:`J` from the dynamics and kinematics stages'
+  checked functions to 1e-15 N m (the controller evaluates them by its own faster paths).
 * The pinch (issue 14's first "must show"): a 10 g cube of friction 1 with a 1 N grip moves at most 1 mm in the 2 s
   after its support is removed (measured 0.054 mm), the net contact force balances its weight to 1 % over the last
   0.5 s (measured 2e-10), the index's coupling :math:`q_3 = 0.7 q_2` holds to 1e-3 rad (measured 8e-6 rad), both
@@ -129,6 +131,30 @@ def test_contact_law_at_rest_is_gravity_plus_the_grip(paper, plan):
     assert np.abs(tau - want).max() <= 1e-15
 
 
+def test_contact_law_in_motion_is_its_formula(paper, plan):
+    # moving, away from the latched point, the force loop's integral on: tau = b + J^T f with b, x and J from the
+    # checked dynamics and kinematics stages (the controller's own paths: the compiled RNEA, FingertipKinematics)
+    ctrl, q = _controller(paper, plan, ramp=0.0, force_gain=20.0)
+    h = 1e-3
+    for k in range(5):
+        ctrl.command(k * h, q, np.zeros(3), 2e-3, h)
+    assert ctrl.phase == "contact"
+    ctrl.advance(h)  # the integral of F_d - F_n = 1 N - 2 mN over one period
+    finger = scenario_hand(paper).finger("index")
+    latched = fingertip_position(finger, q)
+    q1, dq = q + np.array([0.01, -0.02, -0.014]), np.array([0.3, -0.2, -0.14])
+    tau = ctrl.command(0.01, q1, dq, 0.5, h)
+    _, b = spatial_mass_matrix_and_bias(finger, q1, dq, gravity=paper.gravity_vector("index"))
+    x, J = fingertip_position(finger, q1), fingertip_jacobian(finger, q1)
+    n, p = ctrl.normal, ctrl.parameters
+    along = n @ (x - latched)
+    F = 1.0 + 20.0 * h * (1.0 - 2e-3)
+    f = (F - p.normal_stiffness * along) * n - p.stiffness * (x - latched - along * n) - p.damping * (J @ dq)
+    assert np.abs(tau - (b + J.T @ f)).max() <= 1e-15
+    with pytest.raises(SmarthandError, match=r"`q` and `dq` must have shape \(3,\), got \(2,\) and \(3,\)"):
+        ctrl.command(0.011, q1[:2], dq, 0.5, h)
+
+
 @pytest.mark.parametrize(
     "kwargs, match",
     [
@@ -167,20 +193,6 @@ def test_too_small_a_grip_drops_the_square(paper):
     run = _pinch(paper, 0.04)
     assert run.friction_limit < run.weight  # mu * 2 * F_grip = 0.08 N < m g = 0.0981 N
     assert not run.held and run.slip > 0.01
-
-
-def test_fingertip_kinematics_equal_the_kinematics_stage():
-    from smarthand.control.grasp import FingertipKinematics
-
-    rng = np.random.default_rng(11)
-    for preset in ("paper", "anatomical"):
-        for finger in scenario_hand(load_scenario(None, preset=preset)).fingers:
-            fast = FingertipKinematics(finger)
-            for _ in range(5):
-                q = rng.uniform(-1.5, 1.5, finger.n_joints)
-                x, J = fast.evaluate(q)
-                assert np.abs(x - fingertip_position(finger, q)).max() <= 1e-15
-                assert np.abs(J - fingertip_jacobian(finger, q)).max() <= 1e-15
 
 
 def test_bad_times_are_refused(paper):

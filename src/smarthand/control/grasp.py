@@ -18,7 +18,7 @@ rigid object with the LQR's gains):
     \tau = b(q, \dot q) + J(q)^T \big[ \big(F_d(t) + k_F \textstyle\int (F_d - F_n)\,dt
     - K_n\, n^T (x - x_c)\big)\, n + K_t (I - n n^T)(x_c - x) - D\,\dot x \big], \qquad \dot x = J(q)\,\dot q,
 
-with :math:`b = C\dot q + G` the finger's model (`smarthand.dynamics.spatial_mass_matrix_and_bias`), :math:`J` the
+with :math:`b = C\dot q + G` the finger's model (`smarthand.dynamics.spatial_bias`), :math:`J` the
 fingertip Jacobian, :math:`n` the inward contact normal in the finger's base frame, :math:`x_c` the fingertip
 latched at the switch, :math:`F_n` the measured normal force, :math:`k_F` the force loop's integral gain
 (`GripParameters.force_gain`, off by default), :math:`K_n` a weak normal stiffness (20 N/m) that holds the
@@ -48,64 +48,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smarthand._validation import SmarthandError
-from smarthand.dynamics.spatial import spatial_mass_matrix_and_bias
+from smarthand._validation import SmarthandError, check_finite
+from smarthand.dynamics.spatial import spatial_kernels, spatial_model
+from smarthand.kinematics.fingertip import FingertipKinematics
 from smarthand.kinematics.spatial import fingertip_position
 from smarthand.models.spatial import SpatialFinger
 
-__all__ = ["PHASES", "FingertipKinematics", "GraspController", "GripParameters", "SampledLaw"]
+__all__ = ["PHASES", "GraspController", "GripParameters", "SampledLaw"]
 
 #: The grasp controller's phases, in order.
 PHASES = ("approach", "contact")
-
-
-class FingertipKinematics:
-    """The fingertip's position and Jacobian at one configuration, the constant parts of the chain cached.
-
-    The same frames as `smarthand.kinematics.spatial.link_frames` (joint placements, Rodrigues rotations about
-    the axes), for one ``q`` at a time and without re-validating the finger: the contact law evaluates them every
-    control period (equal to `fingertip_position` and `fingertip_jacobian` to 1e-15, tests).
-
-    Parameters
-    ----------
-    finger : SpatialFinger
-    """
-
-    def __init__(self, finger: SpatialFinger) -> None:
-        self._xyz = [np.asarray(j.xyz, dtype=float) for j in finger.joints]
-        self._place = [j.rotation for j in finger.joints]
-        self._axis = [np.asarray(j.axis, dtype=float) for j in finger.joints]
-        self._K = [np.array([[0.0, -a[2], a[1]], [a[2], 0.0, -a[0]], [-a[1], a[0], 0.0]]) for a in self._axis]
-        self._K2 = [K @ K for K in self._K]
-        self._tip = np.asarray(finger.tip, dtype=float)
-
-    def evaluate(self, q: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        r"""The fingertip and its Jacobian.
-
-        Parameters
-        ----------
-        q : ndarray, shape (n,)
-            Joint angles [rad].
-
-        Returns
-        -------
-        x : ndarray, shape (3,)
-            Fingertip in the base frame [m].
-        J : ndarray, shape (3, n)
-            :math:`\partial x / \partial q` [m/rad].
-        """
-        R = np.eye(3)
-        p = np.zeros(3)
-        origins, axes = [], []
-        for k in range(len(self._xyz)):
-            p = p + R @ self._xyz[k]
-            s, c = math.sin(q[k]), math.cos(q[k])
-            R = (R @ self._place[k]) @ (np.eye(3) + s * self._K[k] + (1.0 - c) * self._K2[k])
-            origins.append(p)
-            axes.append(R @ self._axis[k])
-        x = p + R @ self._tip
-        J = np.cross(np.array(axes), x - np.array(origins)).T
-        return x, J
 
 
 class SampledLaw:
@@ -271,6 +223,7 @@ class GraspController:
             raise SmarthandError(f"`normal` must be a nonzero vector, got {n.tolist()}")
         self.finger = finger
         self.gravity = np.asarray(gravity, dtype=float).reshape(3)
+        check_finite(self.gravity, "gravity")
         self.approach = approach
         self.normal = n / norm
         self.parameters = GripParameters() if parameters is None else parameters
@@ -282,6 +235,10 @@ class GraspController:
         self._force_integral = 0.0
         self._force_error = 0.0
         self._kinematics = FingertipKinematics(finger)
+        # the bias b = C dq + G: the compiled RNEA at rest acceleration on the finger's model, called directly
+        # (`smarthand.dynamics.spatial_bias` without its per-call checks; command checks the shapes)
+        self._model = spatial_model(finger).arrays
+        self._rest = np.zeros(finger.n_joints)
 
     def _switch(self, t: float, phase: str, q) -> None:
         self.phase = phase
@@ -342,11 +299,17 @@ class GraspController:
             self._switch(t, "contact" if self.phase == "approach" else "approach", q)
         if self.phase == "approach":
             return self.approach.command(t, q, dq)
-        _, b = spatial_mass_matrix_and_bias(self.finger, q, dq, gravity=self.gravity)
+        q, dq = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(dq, dtype=float)
+        shape = self._rest.shape
+        if q.shape != shape or dq.shape != shape:
+            raise SmarthandError(f"`q` and `dq` must have shape {shape}, got {q.shape} and {dq.shape}")
+        b = np.empty(shape)
+        spatial_kernels().rnea_kernel(*self._model, q, dq, self._rest, self.gravity, b)
         x, J = self._kinematics.evaluate(q)
         n = self.normal
-        along = float(n @ (x - self._latched))
-        tangential = (x - self._latched) - n * along
+        offset = x - self._latched
+        along = float(n @ offset)
+        tangential = offset - n * along
         F_d = self.force_set_point(t)
         self._force_error = F_d - normal_force
         F = F_d + p.force_gain * self._force_integral

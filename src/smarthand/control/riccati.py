@@ -95,8 +95,11 @@ class RiccatiSolution:
         """
         t = np.asarray(t, dtype=float)
         m = self.P.shape[-1]
-        y = self._dense(t.ravel())  # (m*m, k)
-        P = np.moveaxis(y, -1, 0).reshape(t.shape + (m, m))
+        if t.ndim == 0:  # one time (a controller's every call): the dense output's scalar path, the same numbers
+            P = self._dense(t).reshape(m, m)
+        else:
+            y = self._dense(t.ravel())  # (m*m, k)
+            P = np.moveaxis(y, -1, 0).reshape(t.shape + (m, m))
         return 0.5 * (P + np.swapaxes(P, -1, -2))
 
     def K_at(self, t: ArrayLike) -> NDArray[np.float64]:

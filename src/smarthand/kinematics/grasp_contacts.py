@@ -13,7 +13,7 @@ so that among the postures on the surface it finds one near the start (the finge
 closes onto the object), each step's joints clipped to their limits; five steps in a row that do not halve the
 best :math:`|g|` so far end the search (a joint held at its limit: out of reach). :math:`R` turns the finger's
 base frame into the hand frame, :math:`J` is the fingertip Jacobian
-(`smarthand.kinematics.spatial.fingertip_jacobian`).
+(`smarthand.kinematics.fingertip.FingertipKinematics`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from smarthand.kinematics.spatial import fingertip_jacobian, fingertip_position
+from smarthand.kinematics.fingertip import FingertipKinematics
+from smarthand.kinematics.spatial import fingertip_jacobian
 from smarthand.models.mjcf import GraspObject
 from smarthand.models.spatial import Mount, SpatialFinger
 
@@ -66,11 +67,13 @@ def surface_posture(
     lo = np.array([j.lower for j in finger.joints])
     hi = np.array([j.upper for j in finger.joints])
     R, o = mount.rotation, np.asarray(mount.xyz)
+    chain = FingertipKinematics(finger)
     theta = S_pinv @ np.clip(np.asarray(start, dtype=float), lo, hi)
     best, stalled = np.inf, 0
     for _ in range(max_iter):
         q = S @ theta
-        x = R @ fingertip_position(finger, q) + o
+        tip, J = chain.evaluate(q)
+        x = R @ tip + o
         g = float(obj.signed_distance(x)) - level
         if abs(g) < tol:
             return q
@@ -78,7 +81,7 @@ def surface_posture(
         if stalled > 4:  # held at a joint limit: out of reach
             return None
         best = min(best, abs(g))
-        grad = (R @ fingertip_jacobian(finger, q) @ S).T @ obj.surface_normal(x)
+        grad = (R @ J @ S).T @ obj.surface_normal(x)
         norm2 = float(grad @ grad)
         if norm2 < 1e-16:
             return None

@@ -110,30 +110,37 @@ def default_grasp_object(scenario: Scenario, grasp: str = "tip_pinch", fingers: 
     return grasp_object(hand.name, grasp)
 
 
-def _finger_forces(plant: MujocoPlant, obj_geom: int, fingers: Sequence[str], force6: np.ndarray):
+def _finger_forces(plant: MujocoPlant, obj_geom: int, owner: Sequence[int], nf: int, force6: np.ndarray):
     """Per finger (normal, friction) on the object [N], the net force on the object (world) and the deepest
-    penetration [m]."""
+    penetration [m].
+
+    `owner` maps each geom to the index of the finger it belongs to (-1: none), of `nf` fingers; `force6` is
+    scratch, shape (6,).
+    """
     mujoco, m, d = plant.mujoco, plant.model, plant.data
-    normal = np.zeros(len(fingers))
-    tangent = np.zeros((len(fingers), 3))
+    normal = np.zeros(nf)
+    tangent = np.zeros((nf, 3))
     net = np.zeros(3)
     depth = 0.0
-    for i in range(d.ncon):
-        c = d.contact[i]
-        if obj_geom not in (c.geom1, c.geom2):
+    contact = d.contact  # the contacts' fields as arrays, shape (ncon, ...)
+    for i, (geom1, geom2) in enumerate(zip(contact.geom1.tolist(), contact.geom2.tolist())):
+        if obj_geom not in (geom1, geom2):
             continue
-        other = c.geom2 if c.geom1 == obj_geom else c.geom1
         mujoco.mj_contactForce(m, d, i, force6)
-        frame = c.frame.reshape(3, 3)  # rows: the normal (from geom1 to geom2), then two tangents
-        world = frame.T @ force6[:3]  # the force on geom2
-        on_object = world if c.geom2 == obj_geom else -world
-        net += on_object
-        for k, name in enumerate(fingers):
-            if other in plant.pad_geoms[name]:
-                normal[k] += force6[0]
-                tangent[k] += on_object - float(on_object @ frame[0]) * frame[0]
-                depth = max(depth, -float(c.dist))
-    return normal, np.linalg.norm(tangent, axis=1), net, depth
+        # in floats (a few 3-vectors: NumPy's calls would cost more than the arithmetic)
+        fn, f1, f2 = force6[:3].tolist()  # in the contact frame: normal, then the two tangents
+        n0, n1, n2, a0, a1, a2, b0, b1, b2 = contact.frame[i].tolist()  # rows: normal (geom1 to geom2), tangents
+        sign = 1.0 if geom2 == obj_geom else -1.0  # the frame's force acts on geom2
+        on = (sign * (n0 * fn + a0 * f1 + b0 * f2), sign * (n1 * fn + a1 * f1 + b1 * f2),
+              sign * (n2 * fn + a2 * f1 + b2 * f2))  # fmt: skip
+        net += on
+        k = owner[geom1 if geom2 == obj_geom else geom2]
+        if k >= 0:
+            along = on[0] * n0 + on[1] * n1 + on[2] * n2
+            normal[k] += fn
+            tangent[k] += (on[0] - along * n0, on[1] - along * n1, on[2] - along * n2)
+            depth = max(depth, -float(contact.dist[i]))
+    return normal, np.sqrt((tangent * tangent).sum(axis=1)), net, depth
 
 
 def simulate_grasp(
@@ -247,6 +254,10 @@ def simulate_grasp(
     obj_geom = plant.object_geoms[obj.name]
     body = plant.model.body(obj.name).id
     force6 = np.zeros(6)
+    owner = [-1] * plant.model.ngeom  # each geom's finger (index into `fingers`), -1 for none
+    for i, name in enumerate(fingers):
+        for g in plant.pad_geoms[name]:
+            owner[g] = i
     couplings = {}
     for name in fingers:
         S = hand.finger(name).coupling_matrix
@@ -265,19 +276,17 @@ def simulate_grasp(
     for k in range(m):
         if k == released:
             plant.release(obj.name)
-        normal[:, k], friction[:, k], net[k], depth[k] = _finger_forces(plant, obj_geom, fingers, force6)
+        normal[:, k], friction[:, k], net[k], depth[k] = _finger_forces(plant, obj_geom, owner, nf, force6)
         position[k] = plant.data.xpos[body]
         for i, name in enumerate(fingers):
             qi, dqi = plant.state(name)
             ctrl = laws[name]
             torque = ctrl.command(t[k], qi, dqi, normal[i, k], h)
-            if not np.all(np.isfinite(torque)):
+            if not np.isfinite(torque).all():
                 raise SmarthandError(
                     f"the grasp controller of finger {name!r} gave a non-finite torque at t = {t[k]:.4g} s"
                 )
             q[i][k], dq[i][k], tau[i][k] = qi, dqi, torque
-            q_des[i][k] = ctrl.approach.reference(t[k])[0]
-            coupling[k] = max(coupling[k], float(np.abs(qi - couplings[name] @ qi).max()))
             phase[i, k] = PHASES.index(ctrl.phase)
             plant.data.ctrl[plant.ctrl[name]] = torque
         if camera is not None and every is not None and k % every == 0:
@@ -287,6 +296,10 @@ def simulate_grasp(
         plant.step()
         for name in fingers:
             laws[name].advance(h)
+    # what needs no step's state, over the whole run at once (the approach references take arrays of times)
+    for i, name in enumerate(fingers):
+        q_des[i][:] = laws[name].approach.reference(t)[0]
+        coupling = np.maximum(coupling, np.abs(q[i] - q[i] @ couplings[name].T).max(axis=1))
     wall = _time.perf_counter() - start
     image = camera.capture() if camera is not None and picture else None
     if camera is not None:
