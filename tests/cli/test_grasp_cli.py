@@ -77,9 +77,11 @@ def test_an_unreachable_grasp_is_one_error_line_and_writes_nothing(tmp_path, cap
     assert not d.exists()
 
 
-def test_a_grasp_type_not_planned_is_refused(tmp_path, capsys):
+def test_a_grasp_without_a_default_object_is_refused(tmp_path, capsys):
     assert main(["grasp", "--grasp", "lateral_pinch", "--out", str(tmp_path / "x")]) == 2
-    assert "--grasp 'lateral_pinch' is not planned yet" in capsys.readouterr().err
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "hand 'paper' has no default object for a lateral_pinch" in err[0]
+    assert not (tmp_path / "x").exists()
 
 
 def test_a_grasp_the_hand_lacks_fingers_for_is_refused(tmp_path, capsys):

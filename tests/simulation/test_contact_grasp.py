@@ -78,10 +78,8 @@ def test_grasp_type_errors(paper):
     hand, square = scenario_hand(paper), square_object(paper)
     with pytest.raises(SmarthandError, match=r"`grasp` must be one of \['tip_pinch', 'tripod'"):
         plan_grasp(hand, square, grasp="fist")
-    with pytest.raises(
-        SmarthandError, match=r"`grasp` 'lateral_pinch' is not planned yet; planned grasps: \['tip_pinch', "
-    ):
-        plan_grasp(hand, square, grasp="lateral_pinch")
+    with pytest.raises(SmarthandError, match=r"^the lateral_pinch of the box at .* is unreachable: the side of"):
+        plan_grasp(hand, square, grasp="lateral_pinch")  # the index's side is nowhere near the square
     with pytest.raises(SmarthandError, match=r"^a tripod needs finger\(s\) \['middle'\], which hand 'paper' lacks"):
         plan_grasp(hand, square, grasp="tripod")
 

@@ -21,10 +21,11 @@ rigid object with the LQR's gains):
 with :math:`b = C\dot q + G` the finger's model (`smarthand.dynamics.spatial_bias`), :math:`J` the
 fingertip Jacobian, :math:`n` the inward contact normal in the finger's base frame, :math:`x_c` the fingertip
 latched at the switch, :math:`F_n` the measured normal force, :math:`k_F` the force loop's integral gain
-(`GripParameters.force_gain`, off by default), :math:`K_n` a weak normal stiffness (20 N/m) that holds the
-pinch's otherwise neutral common mode. At rest it makes the finger press the object with exactly :math:`F_d`
-along :math:`n` (the static balance :math:`\tau = G + J^T f`, to :math:`K_n` times the normal motion since the
-latch): the grip force is a set-point in newtons, not a consequence of a position error, and nothing winds up.
+(`GripParameters.force_gain`, on where the normal leaves the fingertip's range of motion), :math:`K_n` a weak
+normal stiffness (20 N/m) that holds the pinch's otherwise neutral common mode. At rest it makes the finger press
+the object with exactly :math:`F_d` along :math:`n` (the static balance :math:`\tau = G + J^T f`, to :math:`K_n`
+times the normal motion since the latch): the grip force is a set-point in newtons, not a consequence of a
+position error, and nothing winds up.
 Tangentially the finger is a spring :math:`K_t` (default 2000 N/m: a 10 g object's
 half weight, 0.049 N, deflects it 0.025 mm) with damping :math:`D` (default 2 N s/m; measured on the paper's
 pinch: 500 N/m and 1 N s/m let the square move 0.17 mm after its release and a 120 g cube 2.0 mm, 2000 N/m and
@@ -149,10 +150,15 @@ class GripParameters:
         Normal force below which contact is lost [N], >= 0 and < `force_on` (default 0.2 mN).
     dwell : float
         How long a switching condition must hold [s], >= 0 (default 5 ms).
-    force_gain : float
-        Integral gain of an optional force loop [1/s], >= 0 (default 0: off): the set-point is corrected by
-        :math:`k_F \int (F_d - F_n)\,dt`. Measured: with 20 1/s the forces settle on 1.0000 N but the loop
-        cancels the damping along the grip axis, and the pinched object drifted 3.6 mm in 2 s; off by default.
+    force_gain : float or None
+        Integral gain of an optional force loop [1/s], >= 0: the set-point is corrected by
+        :math:`k_F \int (F_d - F_n)\,dt`. Default None: `simulate_grasp` chooses per finger, 20 1/s where the
+        contact's normal leaves the range of the fingertip's motion (`FingerGrasp.reach` < 0.99: a planar
+        finger pressing a surface that is not square to its plane, where the feed-forward :math:`F_d n` leaves
+        the normal force undetermined and friction takes part of it — measured on the five-finger lateral pinch:
+        0.58 N for 1 N without the loop, 1.000 N with it), else 0 (off: on the paper's pinch, whose normals lie
+        in the fingers' plane, 20 1/s settles the forces on 1.0000 N but cancels the damping along the grip
+        axis, and the pinched object drifted 3.6 mm in 2 s). Used directly, None is off.
     normal_stiffness : float
         A weak stiffness :math:`K_n` along the normal about the latched point [N/m], >= 0 (default 20): it
         restores the pinch's common mode (both fingers and the object moving together along the grip axis,
@@ -168,7 +174,7 @@ class GripParameters:
     force_on: float = 1e-3
     force_off: float = 2e-4
     dwell: float = 5e-3
-    force_gain: float = 0.0
+    force_gain: float | None = None
     normal_stiffness: float = 20.0
 
     def __post_init__(self) -> None:
@@ -179,11 +185,12 @@ class GripParameters:
             "ramp",
             "force_off",
             "dwell",
-            "force_gain",
             "normal_stiffness",
         ):
             object.__setattr__(self, name, _nonnegative(getattr(self, name), name))
         object.__setattr__(self, "force_on", _nonnegative(self.force_on, "force_on", positive=True))
+        if self.force_gain is not None:
+            object.__setattr__(self, "force_gain", _nonnegative(self.force_gain, "force_gain"))
         if not self.force_off < self.force_on:
             raise SmarthandError(
                 f"`force_off` must be < `force_on` (hysteresis), got {self.force_off!r} >= {self.force_on!r} N"
@@ -204,6 +211,9 @@ class GraspController:
     normal : array_like, shape (3,)
         The inward contact normal in the finger's base frame (normalised here).
     parameters : GripParameters, optional
+    regulated : bool
+        Whether the finger switches to the force-regulating contact law (default); false: a support finger (a
+        lateral pinch's index), which stays in the approach phase, its law holding the reference's posture.
 
     Attributes
     ----------
@@ -214,7 +224,7 @@ class GraspController:
     """
 
     def __init__(self, finger: SpatialFinger, gravity: ArrayLike, approach: SampledLaw, normal: ArrayLike,
-                 parameters: GripParameters | None = None) -> None:  # fmt: skip
+                 parameters: GripParameters | None = None, regulated: bool = True) -> None:  # fmt: skip
         if not isinstance(finger, SpatialFinger):
             raise SmarthandError(f"`finger` must be a SpatialFinger, got {type(finger).__name__}")
         n = np.asarray(normal, dtype=float).reshape(3)
@@ -227,6 +237,7 @@ class GraspController:
         self.approach = approach
         self.normal = n / norm
         self.parameters = GripParameters() if parameters is None else parameters
+        self.regulated = bool(regulated)
         self.phase = "approach"
         self.switches: list[tuple[float, str]] = []
         self._timer = 0.0
@@ -293,7 +304,9 @@ class GraspController:
         if not self.switches:
             self.switches.append((t, self.phase))
             self._since = t
-        leaving = normal_force >= p.force_on if self.phase == "approach" else normal_force < p.force_off
+        leaving = self.regulated and (
+            normal_force >= p.force_on if self.phase == "approach" else normal_force < p.force_off
+        )
         self._timer = self._timer + h if leaving else 0.0
         if leaving and self._timer >= p.dwell - 1e-12:
             self._switch(t, "contact" if self.phase == "approach" else "approach", q)
@@ -312,7 +325,7 @@ class GraspController:
         tangential = offset - n * along
         F_d = self.force_set_point(t)
         self._force_error = F_d - normal_force
-        F = F_d + p.force_gain * self._force_integral
+        F = F_d + (p.force_gain or 0.0) * self._force_integral
         f = (F - p.normal_stiffness * along) * n - p.stiffness * tangential - p.damping * (J @ dq)
         return b + J.T @ f
 

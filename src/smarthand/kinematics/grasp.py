@@ -44,10 +44,14 @@ given in any orientation (`GraspObject.rpy`):
   its volar side); a finger that cannot touch the object, a link through it, or contacts whose forces cannot
   balance are refused in one line.
 
-The lateral pinch (the thumb's pad pressing a flat object against the side of the index) is named and refused as
-not yet planned: the five-finger preset's thumb (its IP joint flexing one way, q2 in [-80, 0] deg) reaches a plate
-laid against the index's radial side only with its IP joint on the index's side of the plate, so that its distal
-link would cross the plate (docs/grasping.md).
+The **lateral pinch** (``lateral_pinch``, the key grip: the thumb's pad presses a flat object against the side of
+the index) has a *support* finger (the second, default the index), which stays at its closed posture, held by the
+approach law (`FingerGrasp.regulated` false): its links (capsules of `link_radius`, 1 mm by default) must touch
+the object there, from `press` deep to 0.5 mm away, else the plan is refused; the contact is the middle of the
+touching stretch. The thumb closes onto the object as above, starting from the posture nearest (Newton's least
+squares) the point straight across the object from that contact, and must meet a face opposite the side
+(normals at more than 120 degrees); the balance takes the side's contact as the two ends of the touching stretch
+(a capsule lying on a face resists a moment about the other axis).
 """
 
 from __future__ import annotations
@@ -65,17 +69,17 @@ from smarthand.kinematics.spatial_ik import spatial_inverse_kinematics
 from smarthand.models.mjcf import GraspObject
 from smarthand.models.spatial import Hand
 
-__all__ = ["GRASP_TYPES", "PLANNED_GRASPS", "FingerGrasp", "GraspPlan", "grasp_fingers", "plan_grasp"]
+__all__ = ["GRASP_TYPES", "FingerGrasp", "GraspPlan", "grasp_fingers", "plan_grasp"]
 
 #: The grasp types of issue 14.
 GRASP_TYPES = ("tip_pinch", "tripod", "lateral_pinch", "cylindrical", "spherical")
-#: The grasp types `plan_grasp` can plan.
-PLANNED_GRASPS = ("tip_pinch", "tripod", "cylindrical", "spherical")
 #: The least part of the inward normal a finger must be able to push along (`reach_direction`).
 _MIN_REACH = 0.25
 #: How far behind the fingertip a multi-finger grasp's distal link may touch the object (a fingertip pad's length,
 #: our estimate) [m].
 _PAD_LENGTH = 6e-3
+#: The largest gap between a lateral pinch's object and the side of its support finger [m].
+_SIDE_GAP = 5e-4
 #: The step of the search over contact heights [m].
 _OFFSET_STEP = 5e-4
 
@@ -107,6 +111,12 @@ class FingerGrasp:
         Joint angles placing the fingertip at `pre_contact` and at `target` [rad].
     share : float
         The finger's normal force over the grip force (the largest finger's), in (0, 1].
+    regulated : bool
+        Whether the finger regulates its grip force in contact (false: a support, holding its posture with the
+        approach law, e.g. the index in a lateral pinch).
+    reach : float
+        The part of the inward normal the fingertip can push along at the target (`reach_direction`), in
+        (0, 1]: 1 where the normal lies in the fingertip's range of motion.
     """
 
     finger: str
@@ -120,6 +130,8 @@ class FingerGrasp:
     q_pre: NDArray[np.float64]
     q_target: NDArray[np.float64]
     share: float = 1.0
+    regulated: bool = True
+    reach: float = 1.0
 
 
 @dataclass(frozen=True, eq=False)
@@ -205,7 +217,7 @@ def plan_grasp(
     obj : GraspObject
         Its pose and size in the hand frame.
     grasp : str
-        One of `PLANNED_GRASPS` (of `GRASP_TYPES`).
+        One of `GRASP_TYPES`.
     fingers : tuple of str, optional
         The grasping fingers; default `grasp_fingers` (a tip pinch's are two).
     initial : dict of str to array_like, optional
@@ -252,6 +264,8 @@ def plan_grasp(
         if any(obj.rpy):
             raise SmarthandError(f"`obj.rpy` of a tip pinch must be zero (faces along the hand's axes), got {obj.rpy}")
         return _plan_pinch(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius)
+    if grasp == "lateral_pinch":
+        return _plan_lateral(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius, friction_margin)
     return _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, friction_margin)
 
 
@@ -275,12 +289,10 @@ def grasp_fingers(hand: Hand, grasp: str) -> tuple[str, ...]:
     Raises
     ------
     SmarthandError
-        For a grasp type unknown or not planned, or a hand lacking one of the fingers (one line).
+        For an unknown grasp type, or a hand lacking one of the fingers (one line).
     """
     if grasp not in GRASP_TYPES:
         raise SmarthandError(f"`grasp` must be one of {list(GRASP_TYPES)}, got {grasp!r}")
-    if grasp not in PLANNED_GRASPS:
-        raise SmarthandError(f"`grasp` {grasp!r} is not planned yet; planned grasps: {list(PLANNED_GRASPS)}")
     names = {"tip_pinch": ("thumb", "index"), "lateral_pinch": ("thumb", "index"),
              "tripod": ("thumb", "index", "middle"),
              "spherical": ("thumb", "index", "middle", "ring")}.get(grasp, hand.finger_names)  # fmt: skip
@@ -298,13 +310,14 @@ def _frames(hand: Hand, name: str):
     return (lambda p: R @ p + o), (lambda p: R.T @ (np.asarray(p) - o))
 
 
-def _part(hand, name, contact, normal, pre, target, q_pre, q_target, share=1.0) -> FingerGrasp:
+def _part(hand, name, contact, normal, pre, target, q_pre, q_target, share=1.0, regulated=True, reach=1.0):
     _, to_base = _frames(hand, name)
     R = hand.mount(name).rotation
     return FingerGrasp(
         finger=name, contact=_frozen(contact), normal=_frozen(normal), pre_contact=_frozen(pre),
         target=_frozen(target), pre_contact_base=_frozen(to_base(pre)), target_base=_frozen(to_base(target)),
         normal_base=_frozen(R.T @ normal), q_pre=_frozen(q_pre), q_target=_frozen(q_target), share=float(share),
+        regulated=regulated, reach=float(reach),
     )  # fmt: skip
 
 
@@ -343,7 +356,7 @@ def _close_onto(hand, obj, grasp, name, guess, pad_radius, clearance, press, lin
         raise SmarthandError(
             f"the {grasp} of {_where(obj)} is unreachable: the links of finger {name!r} would pass through the object"
         )
-    return name, target + pad_radius * n, n, pre, target, q_pre, q_target
+    return name, target + pad_radius * n, n, pre, target, q_pre, q_target, float(reach @ n)
 
 
 def _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, margin) -> GraspPlan:
@@ -356,7 +369,52 @@ def _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, pre
         shares = internal_forces([f[1] for f in found], [f[2] for f in found], obj.position, margin * obj.friction)
     except SmarthandError as exc:
         raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
-    return GraspPlan(grasp, obj, tuple(_part(hand, *f, share=share) for f, share in zip(found, shares.shares)), 0.0)
+    parts = tuple(_part(hand, *f[:7], share=share, reach=f[7]) for f, share in zip(found, shares.shares))
+    return GraspPlan(grasp, obj, parts, 0.0)
+
+
+def _plan_lateral(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius, margin) -> GraspPlan:
+    """The thumb's pad closes onto the object, held against the side of the support finger (module docstring)."""
+    grasp = "lateral_pinch"
+    thumb, support = fingers
+    radius = 1e-3 if link_radius is None else link_radius
+    q = guesses[support]
+    points = hand_link_points(hand, support, q)
+    samples = np.concatenate(
+        [a + np.linspace(0.0, 1.0, 81)[:, None] * (b - a) for a, b in zip(points[:-1], points[1:])]
+    )
+    depth = obj.signed_distance(samples) - radius
+    k = int(np.argmin(depth))
+    touching = np.flatnonzero(depth <= depth[k] + 1e-4)  # where the side lies along the object: its middle
+    k = int(touching[np.argmin(np.abs(touching - touching.mean()))])
+    if not -press - 1e-12 <= depth[k] <= _SIDE_GAP:
+        raise SmarthandError(
+            f"the {grasp} of {_where(obj)} is unreachable: the side of finger {support!r} at its closed posture is "
+            f"{depth[k] * 1e3:.2f} mm from the object (it must touch it: from -{press * 1e3:g} to "
+            f"{_SIDE_GAP * 1e3:g} mm)"
+        )
+    n_side = -obj.surface_normal(samples[k])  # into the object, from the side
+    contact = samples[k] + (depth[k] + radius) * n_side
+    # the thumb starts where its pad would meet the far face straight across from the side's contact
+    across = contact + n_side * np.linspace(0.0, 2.0 * max(obj.half_extents), 401)[:, None]
+    exit_ = across[int(np.argmax(obj.signed_distance(across) > 0))]
+    _, nearest = _solve(hand.finger(thumb), _frames(hand, thumb)[1](exit_ + pad_radius * n_side), guesses[thumb])
+    start = nearest.q[0]  # Newton's nearest posture, if the point itself is off the thumb's reach
+    found = [_close_onto(hand, obj, grasp, thumb, start, pad_radius, clearance, press, link_radius)]
+    if float(found[0][2] @ n_side) > -0.5:
+        raise SmarthandError(
+            f"the {grasp} of {_where(obj)} is unreachable: finger {thumb!r}'s pad meets a face not opposite the "
+            f"side of finger {support!r}"
+        )
+    found.append((support, contact, n_side, points[-1], points[-1], q, q, 1.0))
+    # the side touches along a segment (a capsule on a face): its two ends carry the support's forces
+    ends = samples[[touching[0], touching[-1]]] + (depth[[touching[0], touching[-1]]] + radius)[:, None] * n_side
+    try:
+        internal_forces([found[0][1], *ends], [found[0][2], n_side, n_side], obj.position, margin * obj.friction)
+    except SmarthandError as exc:
+        raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
+    parts = (_part(hand, *found[0][:7], reach=found[0][7]), _part(hand, *found[1][:7], regulated=False))
+    return GraspPlan(grasp, obj, parts, 0.0)
 
 
 def _plan_pinch(hand, obj, fingers, guesses, pad_radius, clearance, press, link_radius) -> GraspPlan:

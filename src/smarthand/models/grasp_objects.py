@@ -1,8 +1,8 @@
 """The default objects of each hand preset's multi-finger grasps (``data/grasp_objects.toml``).
 
 A tip pinch takes the scenario's square (`smarthand.simulation.contact.grasp.default_grasp_object`); a tripod,
-cylindrical or spherical grasp takes the object its hand preset names for it here: shape, size, mass, friction
-and pose, chosen so that the hand can close on it (the data file says how they were found).
+lateral pinch, cylindrical or spherical grasp takes the object its hand preset names for it here: shape, size,
+mass, friction and pose, chosen so that the hand can close on it (the data file says how they were found).
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from smarthand.models.mjcf import GraspObject
 
 __all__ = ["grasp_object", "grasp_objects"]
 
-_KEYS = {"shape", "size", "mass", "friction", "position", "rpy"}
+_KEYS = {"name", "shape", "size", "mass", "friction", "position", "rpy"}
 
 
 @cache
@@ -39,7 +39,7 @@ def grasp_objects() -> dict[str, dict[str, GraspObject]]:
                 raise SmarthandError(f"grasp_objects.toml [{hand}.{grasp}] has unknown keys {sorted(unknown)}")
             out[hand][grasp] = GraspObject(
                 spec["shape"], tuple(spec["size"]), spec["mass"], spec["friction"], tuple(spec["position"]),
-                name=spec["shape"], rpy=tuple(spec.get("rpy", (0.0, 0.0, 0.0))),
+                name=spec.get("name", spec["shape"]), rpy=tuple(spec.get("rpy", (0.0, 0.0, 0.0))),
             )  # fmt: skip
     return out
 

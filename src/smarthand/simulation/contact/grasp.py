@@ -171,7 +171,7 @@ def simulate_grasp(
     fingers : tuple of str, optional
         The grasping fingers; default the grasp type's (`smarthand.kinematics.grasp.grasp_fingers`).
     grasp : str
-        A grasp type of `smarthand.kinematics.grasp.PLANNED_GRASPS`.
+        A grasp type of `smarthand.kinematics.grasp.GRASP_TYPES`.
     controller : str
         The approach law, a registered controller (``lqr`` by default; ``pid``, ``pd``, ...).
     grip : GripParameters, optional
@@ -181,7 +181,8 @@ def simulate_grasp(
     approach_time, release_time, hold_time : float
         The approach's duration, the support's removal, the hold after it [s] (``release_time >= approach_time``).
     link_collisions : bool, optional
-        Whether the links' capsules touch the object. Default: yes for a hand's tip pinch; not for a planar
+        Whether the links' capsules touch the object. Default: yes for a lateral pinch (the object rests on the
+        side of a finger) and a hand's tip pinch; not for a planar
         scenario (the paper's two fingers rise from one base below the square, so with the pads on its side faces
         both distal links pass through its lower corners: the paper's fingers are lines, not bodies), nor for the
         multi-finger grasps (a pad at the tip of a finger curled round a ball or a bar puts the distal or middle
@@ -216,7 +217,7 @@ def simulate_grasp(
         obj = default_grasp_object(scenario, grasp, fingers)
     closed = {name: scenario_reference(scenario, name)(scenario.tf)[0] for name in fingers}
     if link_collisions is None:
-        link_collisions = scenario.hand is not None and grasp == "tip_pinch"
+        link_collisions = grasp == "lateral_pinch" or (scenario.hand is not None and grasp == "tip_pinch")
     plan = plan_grasp(
         hand, obj, grasp=grasp, fingers=fingers, initial=closed, pad_radius=settings.pad_radius,
         link_radius=settings.link_radius if link_collisions else None,
@@ -232,11 +233,14 @@ def simulate_grasp(
             path = cubic_trajectory(0.0, part.pre_contact_base, zero, approach_time, part.target_base, zero)
             reference = joint_reference(chain, path)
         else:
-            rest = np.zeros(chain.n_joints)
+            rest = np.zeros(chain.n_joints)  # a support's q_pre is its q_target: it holds its posture
             reference = cubic_trajectory(0.0, part.q_pre, rest, approach_time, part.q_target, rest).evaluate
         law = SampledLaw(make_controller(controller, scenario, name), reference)
-        own = replace(grip, grip_force=grip.grip_force * part.share)
-        laws[name] = GraspController(chain, scenario.gravity_vector(name), law, part.normal_base, own)
+        gain = grip.force_gain if grip.force_gain is not None else (20.0 if part.reach < 0.99 else 0.0)
+        own = replace(grip, grip_force=grip.grip_force * part.share, force_gain=gain)
+        laws[name] = GraspController(
+            chain, scenario.gravity_vector(name), law, part.normal_base, own, regulated=part.regulated
+        )
         plant.set_state(name, part.q_pre, np.zeros(chain.n_joints))
     plant.forward()
     steps = round((release_time + hold_time) / h)
