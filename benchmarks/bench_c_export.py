@@ -107,11 +107,12 @@ def sampled_loop(scenario, finger_name, controller):
 
 def numba_step_ns(prep, reps: int) -> float:
     """ns per call of the engine's compiled torque (``kernels.torque_loop``) at t = 1 s, as bench_engine times it."""
-    k, i, n = prep.kernels, 2 * 1000, prep.n
-    q = prep.ref[i, 0] - 0.01
-    dq = prep.ref[i, 1] + 0.02
+    k, n = prep.kernels, prep.n
+    R = np.array(prep.reference(1.0))
+    q = R[0] - 0.01
+    dq = R[1] + 0.02
     z = np.zeros(n)
-    args = (q, dq, z, 0, prep.ref, i, prep.outer.K, i, prep.outer.K_I, prep.pm)
+    args = (q, dq, z, 0, R, prep.outer.gain_at([1.0]).reshape(1, -1), prep.outer.K_I, prep.pm)
     k.torque_loop(10, *args)
     t, _ = median_time(lambda: k.torque_loop(reps, *args), repeats=5)
     return t / reps * 1e9
@@ -145,10 +146,9 @@ def bench_steps(sc, work: Path, quick: bool) -> list[Row]:
             dt_initial=None,
         )
         numba_ns = numba_step_ns(prep, reps)
-        i = 2 * 1000
-        q = prep.ref[i, 0] - 0.01
-        dq = prep.ref[i, 1] + 0.02
-        ref_t = tuple(prep.ref[i, j] for j in range(3))
+        ref_t = tuple(np.array(prep.reference(1.0)))
+        q = ref_t[0] - 0.01
+        dq = ref_t[1] + 0.02
         for controller in C_CONTROLLERS:
             py_ns = python_step_ns(make_controller(controller, sc, finger), q, dq, ref_t)
             for precision in PRECISIONS:

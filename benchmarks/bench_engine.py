@@ -241,20 +241,21 @@ def bench_controller_step(ctx: dict, quick: bool) -> list[Row]:
     prep, sc = ctx["prep"], ctx["scenario"]
     k = prep.kernels
     n = prep.n
-    i = 2 * 1000  # t = 1 s
-    q = prep.ref[i, 0] - 0.01
-    dq = prep.ref[i, 1] + 0.02
+    R = np.array(prep.reference(1.0))  # t = 1 s: q_d, dq_d, ddq_d and the gain there
+    Kt = prep.outer.gain_at([1.0]).reshape(1, -1)
+    q = R[0] - 0.01
+    dq = R[1] + 0.02
     z = np.zeros(n)
     reps = 200_000 if quick else 1_000_000
-    k.torque_loop(10, q, dq, z, 0, prep.ref, i, prep.outer.K, i, prep.outer.K_I, prep.pm)
+    k.torque_loop(10, q, dq, z, 0, R, Kt, prep.outer.K_I, prep.pm)
 
     def go():
-        return k.torque_loop(reps, q, dq, z, 0, prep.ref, i, prep.outer.K, i, prep.outer.K_I, prep.pm)
+        return k.torque_loop(reps, q, dq, z, 0, R, Kt, prep.outer.K_I, prep.pm)
 
     t, _ = median_time(go, repeats=5, warmup=1)
     per = t / reps
     ctrl = make_controller("lqr", sc, "index")
-    ref_t = tuple(prep.ref[i, j] for j in range(3))
+    ref_t = tuple(R)
 
     def py():
         for _ in range(500):

@@ -24,10 +24,10 @@ its baselines are interleaved, so that all see the same load of the shared machi
 
 * **The anatomical hand, 20 joints, end to end**: from ``load_scenario(None, preset="anatomical")`` with the
   memo of references and Riccati solutions emptied before every repeat (as ``bench_user.py`` does: the call
-  pays for the inverse kinematics along the paths, the Riccati solve and every table; the compiled code is
+  pays for the inverse kinematics along the paths and the Riccati solve; the compiled code is
   loaded from the on-disk cache), all five fingers under the finite-time LQR, 20 s, the default RK4 1 ms:
   (a) one ``simulate_batch``, (b) five ``simulate_compiled`` calls; with a breakdown (scenario, reference,
-  Riccati, tables, loop, other). The baseline, written as a user would, per finger, end to end as well: the
+  Riccati, loop, other). The baseline, written as a user would, per finger, end to end as well: the
   joint reference (`user_reference`: the paper's cubic written out, ``scipy.optimize.least_squares`` per node
   on Pinocchio's fingertip position, bounded by the limits and warm-started, the rates from Pinocchio's frame
   Jacobian and classical acceleration, cubic Hermite splines), the DRE solved by ``solve_ivp`` backwards (RK45,
@@ -542,8 +542,6 @@ PROFILED_PARTS = {
     "load_scenario": (("load_scenario",), None),
     "scenario_reference (5 fingers)": (("scenario_reference",), None),
     "Riccati solve": (("solve_riccati_fast",), None),
-    "gain schedule at the stage times": (("gain_schedule",), None),
-    "reference tables at the stage times": (("reference_table",), None),
     "compiled loop (engine kernel)": (("run_batch", "run"), "smarthand_engine"),
 }
 
@@ -665,7 +663,7 @@ def bench_hand(quick: bool) -> list[Row]:
         f"{t_ref * 1e3:.1f} |",
         f"  | 5 x lqr_riccati (fast; one solve: the five fingers share their weights), alone | {t_ric * 1e3:.2f} | "
         f"{t_ric * 1e3:.2f} |",
-        f"  | the call with references and Riccati reused (tables, loop, validation, other), alone | "
+        f"  | the call with references and Riccati reused (loop, validation, other), alone | "
         f"{t_warm_batch * 1e3:.1f} | {t_warm_serial * 1e3:.1f} |",
         f"  | remainder (row - parts above) | {(t_batch - t_load - t_ref - t_ric - t_warm_batch) * 1e3:.1f} | "
         f"{(t_serial - t_load - t_ref - t_ric - t_warm_serial) * 1e3:.1f} |",
@@ -682,9 +680,8 @@ def bench_hand(quick: bool) -> list[Row]:
     breakdown = (
         f"scenario {t_load * 1e3:.1f} + references (IK along the paths) {t_ref * 1e3:.1f} + Riccati {t_ric * 1e3:.1f} "
         f"+ rest {rest_batch * 1e3:.1f} ms (the batch with references and Riccati reused: {t_warm_batch * 1e3:.1f} "
-        f"ms, of which the compiled loop ~{prof_batch['compiled loop (engine kernel)'] * 1e3:.0f} ms, gain schedule "
-        f"~{prof_batch['gain schedule at the stage times'] * 1e3:.0f} ms, reference tables "
-        f"~{prof_batch['reference tables at the stage times'] * 1e3:.0f} ms, profiled)"
+        f"ms, of which the compiled loop (reference and gain evaluated inside) "
+        f"~{prof_batch['compiled loop (engine kernel)'] * 1e3:.0f} ms, profiled)"
     )
     load = f"others used {100 * others_before:.0f} % / {100 * others_after:.0f} % of the CPU before / after"
     print(

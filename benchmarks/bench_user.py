@@ -1,12 +1,13 @@
 """Benchmark what a user calls, end to end, against baselines measured in the same run (issue 12).
 
 Rows (medians of repeats after warm-up; "fresh" = the memo of references and Riccati solutions emptied before
-each call, so the call pays for the inverse kinematics along the path, the Riccati solve and every table):
+each call, so the call pays for the inverse kinematics along the path and the Riccati solve):
 
 * ``simulate_compiled(scenario, finger, "lqr")`` from a fresh scenario, index and thumb, 20 s, at the default
   1 ms step and at the largest step whose joint angles stay within 1e-6 rad of a tight adaptive reference
   (DOP853, rtol 1e-12, atol 1e-14) — the error is measured in the same run; with a breakdown (reference,
-  Riccati, gain schedule and reference tables, the loop alone);
+  Riccati, the preparation with both reused (validation, the step grid), the loop alone, which evaluates the
+  reference and the gain at every stage from their nodes);
 * the baseline a user would write: SciPy ``solve_ivp`` RK45 (rtol 1e-8, atol 1e-10) on the NumPy closed loop
   with its own DRE solve (``solve_ivp`` backwards, dense output) — the reference is the package's, built
   inside the timing;
@@ -135,9 +136,9 @@ def bench_single(quick: bool) -> list[Row]:
                     plant_gravity=None, max_torque=1e3, conditions=None,
                 )  # fmt: skip
 
-            t_tables, _ = median_time(prepare, repeats=reps, warmup=1)
+            t_prepare, _ = median_time(prepare, repeats=reps, warmup=1)
             t_loop, _ = median_time(prepare().run, repeats=reps, warmup=1)
-            breakdown[dt] = (t_tables, t_loop)
+            breakdown[dt] = (t_prepare, t_loop)
         t_user, _ = median_time(lambda f=finger: user_scipy_baseline(sc, f), repeats=2 if quick else 3, warmup=0)
         err_user = float(np.max(np.abs(user_scipy_baseline(sc, finger) - tight)))
         print(
@@ -147,7 +148,7 @@ def bench_single(quick: bool) -> list[Row]:
             flush=True,
         )
         for dt, t in times.items():
-            tables, loop = breakdown[dt]
+            prepare, loop = breakdown[dt]
             goal = target if dt == dt_ok else 10e-3
             rows.append(
                 Row(
@@ -160,7 +161,7 @@ def bench_single(quick: bool) -> list[Row]:
                     baseline_name="user SciPy RK45 + DRE",
                     baseline=t_user * 1e3,
                     note=f"error {errors[dt]:.1e} rad (user's {err_user:.1e}); reference {t_ref * 1e3:.2f} + Riccati "
-                    f"{t_ric * 1e3:.2f} + tables {max(tables - 0, 0) * 1e3:.2f} (reused reference and Riccati) "
+                    f"{t_ric * 1e3:.2f} + preparation {prepare * 1e3:.2f} (reused reference and Riccati) "
                     f"+ loop {loop * 1e3:.2f} ms",
                 )
             )

@@ -57,12 +57,11 @@ MAX_RATE = 1e6
 
 # --- simulation --------------------------------------------------------------------------------------------
 
-#: RK4 steps of one compiled run [count]. Its stage tables then hold about 2e6 x 2 x (3n + 2n^2) floats
-#: (0.9 GB for three links under the LQR).
+#: RK4 steps of one compiled run [count]; its grid then holds 4e6 stage times (32 MB).
 MAX_STEPS = 2_000_000
 
-#: Memory one run may need, estimated before anything is allocated [bytes]: the compiled engine's stage
-#: tables (reference and gain schedule) and output arrays, or the SciPy route's output samples.
+#: Memory one run may need, estimated before anything is allocated [bytes]: the compiled engine's stage grid
+#: and output arrays, or the SciPy route's output samples.
 MAX_RUN_BYTES = 2 * 2**30
 
 #: Evaluations of the closed loop's right-hand side by the adaptive SciPy route [count], about 3 minutes at

@@ -12,7 +12,6 @@ from smarthand.dynamics.codegen import dynamics_parameters
 from smarthand.models import Finger
 from smarthand.simulation import SimulationDivergedError, scenario_reference, simulate, simulate_scenario
 from smarthand.simulation.compiled import BatchRun, simulate_batch, simulate_compiled, step_grid
-from smarthand.simulation.compiled.tables import reference_table
 from smarthand.simulation.metrics import tracking_metrics
 
 # Compiled RK4 at dt = 1 ms against DOP853 at rtol 1e-10 / atol 1e-12. The RK4 error at 1 ms is
@@ -207,11 +206,13 @@ def test_output_grid_is_the_scipy_routes_and_lands_on_steps():
     assert odd.t_out[-1] == 1.005 and odd.ts[-1] == 1.005 and np.all(np.diff(odd.ts) <= 1e-3 + 1e-15)
 
 
-def test_reference_table_reproduces_the_joint_reference(refs):
-    t = np.linspace(-0.1, 4.1, 1001)
-    table = reference_table(refs["index"], t, 3)
-    for k, arr in enumerate(refs["index"](t)):
-        np.testing.assert_allclose(table[:, k], arr, rtol=0, atol=1e-9 * max(1.0, np.max(np.abs(arr))))
+def test_the_loop_reads_the_reference_from_its_nodes_or_from_a_callable_at_the_stages(short_paper, refs):
+    run = simulate_compiled(short_paper, "index", "lqr", reference=refs["index"])
+    q_d, dq_d, _ = refs["index"](run.t)
+    np.testing.assert_array_equal(run.q_des, q_d)
+    np.testing.assert_array_equal(run.dq_des, dq_d)
+    sampled = simulate_compiled(short_paper, "index", "lqr", reference=lambda t: refs["index"](t))
+    np.testing.assert_array_equal(sampled.q, run.q)  # the callable's values at the stages are the nodes' there
 
 
 def test_kernel_cache_follows_the_kernel_code_and_the_model(tmp_path, monkeypatch):

@@ -133,15 +133,15 @@ def test_a_disturbance_the_step_does_not_resolve_is_refused(short, monkeypatch):
     np.testing.assert_allclose(aliased.q, simulate_compiled(short, "thumb", "pid").q, atol=1e-10)
 
 
-def test_a_run_over_the_memory_limit_is_refused_before_its_tables(short, monkeypatch):
+def test_a_run_over_the_memory_limit_is_refused_before_anything_is_allocated(short, monkeypatch):
     from smarthand import _limits
 
-    need = run_bytes(3, stages=2 * 2000 + 1, samples=201, scheduled=True)
-    assert need == 8 * (4001 * (18 + 18 + 2) + 201 * 14)
+    need = run_bytes(3, stages=2 * 2000 + 1, samples=201)
+    assert need == 8 * (4001 * 2 + 201 * 14)  # the grid's times and the output samples: no table of the stages
     monkeypatch.setattr(_limits, "MAX_RUN_BYTES", need - 1)
     with pytest.raises(ScenarioError, match=r"^`dt`: 2000 RK4 steps of 0\.001 s for the 3 joints of finger 'index' "):
         simulate_compiled(short, "index", "lqr")
-    assert simulate_compiled(short, "index", "pd").success  # a constant gain needs no schedule: within the limit
+    assert simulate_compiled(short, "index", "lqr", dt=2e-3).success  # half the stages: within the limit
 
 
 def test_the_paper_and_realistic_runs_pass_every_check(paper):

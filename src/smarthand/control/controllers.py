@@ -15,9 +15,9 @@ feedback linearized, and ``pid_torque``, a PID on the torque itself with no mode
 
 A new controller is one call: ``register_controller(name, build=..., lower=...)``,
 where ``build(scenario, finger_name)`` returns the Python law (a `Controller`)
-that the SciPy route integrates, and ``lower(scenario, finger_name, times)``
-returns its `CompiledOuterLoop` at the given stage times for the compiled
-engine (None if it has no compiled form).
+that the SciPy route integrates, and ``lower(scenario, finger_name)``
+returns its `CompiledOuterLoop` for the compiled engine (a gain schedule as
+its nodes; None if it has no compiled form).
 """
 
 from __future__ import annotations
@@ -26,7 +26,6 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import NDArray
 
 from smarthand._registry import Registry
 from smarthand._validation import SmarthandError
@@ -52,7 +51,7 @@ __all__ = [
 ]
 
 Build = Callable[[Scenario, str], Controller]
-Lower = Callable[[Scenario, str, NDArray[np.float64]], CompiledOuterLoop]
+Lower = Callable[[Scenario, str], CompiledOuterLoop]
 
 
 @dataclass(frozen=True)
@@ -65,8 +64,8 @@ class ControllerSpec:
     build : callable
         ``build(scenario, finger_name) -> Controller``: the law the SciPy route integrates.
     lower : callable or None
-        ``lower(scenario, finger_name, times) -> CompiledOuterLoop``: the same law as the compiled engine runs
-        it, with any gain schedule sampled at `times` [s] (ascending stage times); None: no compiled form.
+        ``lower(scenario, finger_name) -> CompiledOuterLoop``: the same law as the compiled engine runs it
+        (any gain schedule at its nodes, `CompiledOuterLoop.schedule`); None: no compiled form.
     """
 
     name: str
@@ -88,7 +87,7 @@ def register_controller(name: str, *, build: Build, lower: Lower | None) -> Cont
     build : callable
         ``build(scenario, finger_name) -> Controller``.
     lower : callable or None
-        ``lower(scenario, finger_name, times) -> CompiledOuterLoop``, or None if the compiled engine cannot run it.
+        ``lower(scenario, finger_name) -> CompiledOuterLoop``, or None if the compiled engine cannot run it.
 
     Examples
     --------
@@ -99,7 +98,7 @@ def register_controller(name: str, *, build: Build, lower: Lower | None) -> Cont
     ...     "pd2",
     ...     build=lambda sc, f: FeedbackLinearized("pd2", sc.fingers[f].finger, GainOuterLoop(2 * pd_gain(sc, f)),
     ...                                            sc.gravity),
-    ...     lower=lambda sc, f, times: CompiledOuterLoop.gain(2 * pd_gain(sc, f)),
+    ...     lower=lambda sc, f: CompiledOuterLoop.gain(2 * pd_gain(sc, f)),
     ... )
     >>> del CONTROLLERS["pd2"]
     """
@@ -134,10 +133,8 @@ def make_controller(name: str, scenario: Scenario, finger_name: str) -> Controll
     return spec.build(scenario, finger_name)
 
 
-def compiled_outer_loop(
-    name: str, scenario: Scenario, finger_name: str, times: NDArray[np.float64]
-) -> CompiledOuterLoop:
-    """The registered controller `name` as the compiled engine runs it, with gains at the stage `times`.
+def compiled_outer_loop(name: str, scenario: Scenario, finger_name: str) -> CompiledOuterLoop:
+    """The registered controller `name` as the compiled engine runs it.
 
     Parameters
     ----------
@@ -146,8 +143,6 @@ def compiled_outer_loop(
     scenario : Scenario
     finger_name : str
         A key of ``scenario.fingers``.
-    times : ndarray, shape (S,)
-        Ascending stage times [s] at which a gain schedule is sampled.
     """
     spec = CONTROLLERS.lookup(name)
     if spec.lower is None:
@@ -155,7 +150,7 @@ def compiled_outer_loop(
             f"`controller` {name!r} has no compiled form: run it with simulate_scenario (engine 'scipy')"
         )
     _check_finger(scenario, finger_name)
-    return spec.lower(scenario, finger_name, times)
+    return spec.lower(scenario, finger_name)
 
 
 def _finger(scenario: Scenario, finger_name: str):
@@ -185,7 +180,7 @@ def _pid_law(name: str, gains) -> Build:
 
 
 def _pid_lowered(gains, *, feedback_linearized: bool = True) -> Lower:
-    def lower(scenario: Scenario, finger_name: str, times) -> CompiledOuterLoop:
+    def lower(scenario: Scenario, finger_name: str) -> CompiledOuterLoop:
         g = gains(scenario, finger_name)
         n = _finger(scenario, finger_name).n_joints
         return CompiledOuterLoop.pid(g.kp, g.ki, g.kd, n, feedback_linearized=feedback_linearized)
@@ -224,8 +219,9 @@ def _lqr(scenario: Scenario, finger_name: str) -> Controller:
     return FeedbackLinearized("lqr", _finger(scenario, finger_name), LQROuterLoop(ric), _gravity(scenario, finger_name))
 
 
-def _lqr_lowered(scenario: Scenario, finger_name: str, times) -> CompiledOuterLoop:
-    return CompiledOuterLoop.gain(_riccati(scenario, finger_name, "fast").gain_schedule(times))
+def _lqr_lowered(scenario: Scenario, finger_name: str) -> CompiledOuterLoop:
+    ric = _riccati(scenario, finger_name, "fast")
+    return CompiledOuterLoop.schedule(ric.t, *ric.gain_nodes)
 
 
 register_controller("pid", build=_pid_law("pid", _scenario_pid), lower=_pid_lowered(_scenario_pid))
@@ -233,10 +229,8 @@ register_controller("lqr", build=_lqr, lower=_lqr_lowered)
 register_controller(
     "lqr_inf",
     build=_gain_law("lqr_inf", lqr_infinite_gain),
-    lower=lambda sc, f, times: CompiledOuterLoop.gain(lqr_infinite_gain(sc, f)),
+    lower=lambda sc, f: CompiledOuterLoop.gain(lqr_infinite_gain(sc, f)),
 )
-register_controller(
-    "pd", build=_gain_law("pd", pd_gain), lower=lambda sc, f, times: CompiledOuterLoop.gain(pd_gain(sc, f))
-)
+register_controller("pd", build=_gain_law("pd", pd_gain), lower=lambda sc, f: CompiledOuterLoop.gain(pd_gain(sc, f)))
 register_controller("pid_torque", build=_pid_torque, lower=_pid_lowered(_torque_pid, feedback_linearized=False))
 register_controller("pid_ga", build=_pid_law("pid_ga", tuned_pid_gains), lower=_pid_lowered(tuned_pid_gains))

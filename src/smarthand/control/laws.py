@@ -18,6 +18,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from smarthand._hermite import compiled_hermite
 from smarthand.control.linearization import computed_torque
 from smarthand.control.riccati import RiccatiSolution
 from smarthand.models.finger import Finger
@@ -363,10 +364,14 @@ class DirectTorque:
 class CompiledOuterLoop:
     r"""A linear outer loop :math:`u = -K(t)[e; \dot e] - K_I z`, :math:`\dot z = e`, as the compiled kernel runs it.
 
+    A gain schedule :math:`K(t)` is given by its values and first two time derivatives at nodes; between
+    them it is their quintic Hermite interpolant (`smarthand._hermite`), which the compiled loop evaluates at
+    each of its stage times.
+
     Attributes
     ----------
-    K : ndarray, shape (1, n, 2n) or (S, n, 2n)
-        A constant gain, or the gain at each of the ``S`` stage times it was built for [1/s^2, 1/s].
+    K : ndarray, shape (1, n, 2n) or (m, n, 2n)
+        A constant gain, or a schedule's values at its nodes `t` [1/s^2, 1/s].
     K_I : ndarray, shape (n,)
         Diagonal integral gain [1/s^3] (zeros when ``n_internal = 0``).
     n_internal : int
@@ -374,12 +379,19 @@ class CompiledOuterLoop:
     feedback_linearized : bool
         True: :math:`\tau = M(q)(\ddot q_d - u) + N(q, \dot q)` through the model; False: the outer loop
         drives the torque itself, :math:`\tau = -u` (gains in N m units, no model).
+    t : ndarray, shape (m,), optional
+        A schedule's node times [s], increasing, ``m >= 2``; None: `K` is constant.
+    dK, ddK : ndarray, shape (m, n, 2n), optional
+        A schedule's first and second time derivatives at its nodes [1/s^3, 1/s^2 and 1/s^4, 1/s^3].
     """
 
     K: NDArray[np.float64]
     K_I: NDArray[np.float64]
     n_internal: int
     feedback_linearized: bool = True
+    t: NDArray[np.float64] | None = None
+    dK: NDArray[np.float64] | None = None
+    ddK: NDArray[np.float64] | None = None
 
     @classmethod
     def pid(cls, kp, ki, kd, n: int, *, feedback_linearized: bool = True) -> CompiledOuterLoop:
@@ -399,13 +411,53 @@ class CompiledOuterLoop:
 
     @classmethod
     def gain(cls, K) -> CompiledOuterLoop:
-        """A state feedback without integral action: a constant gain, shape (n, 2n), or a schedule (S, n, 2n).
+        """A state feedback without integral action and with a constant gain.
 
         Parameters
         ----------
-        K : array_like, shape (n, 2n) or (S, n, 2n)
+        K : array_like, shape (n, 2n)
             The gain [1/s^2, 1/s].
         """
         K = np.asarray(K, dtype=float)
-        K = K[None] if K.ndim == 2 else K
-        return cls(K=K, K_I=np.zeros(K.shape[1]), n_internal=0)
+        return cls(K=K[None], K_I=np.zeros(K.shape[0]), n_internal=0)
+
+    @classmethod
+    def schedule(cls, t, K, dK, ddK) -> CompiledOuterLoop:
+        """A state feedback without integral action and with a gain schedule, given at its nodes.
+
+        Parameters
+        ----------
+        t : array_like, shape (m,)
+            Node times [s], increasing, ``m >= 2``.
+        K, dK, ddK : array_like, shape (m, n, 2n)
+            The gain at the nodes [1/s^2, 1/s] and its first and second time derivatives.
+        """
+        t, K, dK, ddK = (np.ascontiguousarray(a, dtype=float) for a in (t, K, dK, ddK))
+        return cls(K=K, K_I=np.zeros(K.shape[1]), n_internal=0, t=t, dK=dK, ddK=ddK)
+
+    def gain_nodes(self) -> tuple[NDArray[np.float64], ...]:
+        """The gain's node times, shape (m,), and values and derivatives there, shape (m, 2n^2), for the kernels.
+
+        A constant gain is one node (at t = 0, derivatives zero).
+        """
+        m, w = len(self.K), self.K[0].size
+        if self.t is None:
+            V = np.ascontiguousarray(self.K, dtype=float).reshape(1, w)
+            return np.zeros(1), V, np.zeros_like(V), np.zeros_like(V)
+        return (self.t, *(np.ascontiguousarray(a, dtype=float).reshape(m, w) for a in (self.K, self.dK, self.ddK)))
+
+    def gain_at(self, times) -> NDArray[np.float64]:
+        """:math:`K` at ascending `times`, shape (len(times), n, 2n) [1/s^2, 1/s].
+
+        Parameters
+        ----------
+        times : array_like, shape (k,)
+            Ascending times [s]; a schedule rests at its end values outside its nodes.
+        """
+        times = np.ascontiguousarray(times, dtype=float)
+        if self.t is None:
+            return np.repeat(self.K, len(times), axis=0)
+        t, V, dV, ddV = self.gain_nodes()
+        out = np.empty((len(times), 1, V.shape[1]))
+        compiled_hermite()(t, V, dV, ddV, times, out)
+        return out.reshape((len(times), *self.K.shape[1:]))

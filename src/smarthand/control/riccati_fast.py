@@ -26,9 +26,10 @@ under a millisecond of compiled work, with :math:`P(t_0)` within 1e-12
 (relative) of `scipy.integrate.solve_ivp` (DOP853, rtol 1e-13).
 
 `FastRiccatiSolution` has the interface of `RiccatiSolution` (``P_at``,
-``K_at``, ``K``, ``positive_semidefinite``) and `gain_schedule` samples
-:math:`K(t)` on a whole time grid in compiled code, which is how the compiled
-simulation engine gets its gains.
+``K_at``, ``K``, ``positive_semidefinite``); `gain_schedule` samples
+:math:`K(t)` on a whole time grid in compiled code, and `gain_nodes` gives
+the interpolant's nodes, from which the compiled simulation engine evaluates
+the gain at each of its stage times.
 """
 
 from __future__ import annotations
@@ -168,10 +169,11 @@ class FastRiccatiSolution:
         -------
         K : ndarray, shape ``t.shape + (n, s)``
         """
-        return self._sample(*self._gain_nodes, t)
+        return self._sample(*self.gain_nodes, t)
 
     @cached_property
-    def _gain_nodes(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    def gain_nodes(self) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+        """:math:`K, \\dot K, \\ddot K` at the nodes `t`, each C-contiguous, shape (m, n, s): K(t)'s Hermite nodes."""
         G = self.R_inv_Bt
         return (np.ascontiguousarray(G @ self.P), np.ascontiguousarray(G @ self.dP), np.ascontiguousarray(G @ self.ddP))
 
@@ -195,7 +197,7 @@ class FastRiccatiSolution:
             raise SmarthandError(f"`times` must be one-dimensional, got shape {times.shape}")
         if times.size > 1 and np.any(np.diff(times) < 0):
             raise SmarthandError("`times` must be non-decreasing")
-        V, dV, ddV = self._gain_nodes
+        V, dV, ddV = self.gain_nodes
         out = np.empty((times.size, *V.shape[1:]))
         if times.size:
             if times[0] < self.t[0] - 1e-12 * max(1.0, abs(self.t[0])) or times[-1] > self.t[-1]:

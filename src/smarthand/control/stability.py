@@ -219,10 +219,10 @@ def linearized_loop(
     """
     if CONTROLLERS.lookup(name).lower is None:
         return None
-    times = np.linspace(scenario.t0, scenario.tf, samples)
-    outer = compiled_outer_loop(name, scenario, finger_name, times)
+    outer = compiled_outer_loop(name, scenario, finger_name)
     n = outer.K.shape[1]
-    K, K_I = np.array(outer.K, dtype=float), np.diag(outer.K_I)
+    K = outer.K if outer.t is None else outer.gain_at(np.linspace(scenario.t0, scenario.tf, samples))
+    K, K_I = np.array(K, dtype=float), np.diag(outer.K_I)
     if not outer.feedback_linearized:  # tau = K x: the error acceleration is M(q)^-1 tau, slowest where M is largest
         setup = scenario.fingers[finger_name]
         qs = np.atleast_2d(np.asarray(setup.initial_q if configurations is None else configurations, dtype=float))

@@ -486,7 +486,7 @@ def sampling_errors(
     return errors
 
 
-def run_bytes(n: int, *, stages: int, samples: int, scheduled: bool = False, adaptive: bool = False) -> int:
+def run_bytes(n: int, *, stages: int, samples: int, adaptive: bool = False) -> int:
     """Estimated memory of one run [bytes], before anything is allocated.
 
     Parameters
@@ -494,11 +494,10 @@ def run_bytes(n: int, *, stages: int, samples: int, scheduled: bool = False, ada
     n : int
         Joints.
     stages : int
-        RK4 stage times ``2N + 1`` of a compiled run (0 on the SciPy route).
+        RK4 stage times ``2N + 1`` of a compiled run (0 on the SciPy route): the grid holds them and the step
+        times (the reference and the gain are evaluated inside the loop, from their nodes).
     samples : int
         Output samples.
-    scheduled : bool
-        Whether the gain is tabulated at every stage (the LQR's K(t), n x 2n).
     adaptive : bool
         The SciPy route: per sample its solution, the reference, the torque and a small array (measured
         364 bytes per sample for three joints).
@@ -509,8 +508,7 @@ def run_bytes(n: int, *, stages: int, samples: int, scheduled: bool = False, ada
     """
     if adaptive:
         return samples * (8 * (12 * n + 4) + 120)
-    per_stage = 2 * 3 * n + (2 * n * n if scheduled else 0) + 2  # reference table (and its temporaries), K, times
-    return 8 * (stages * per_stage + samples * (4 * n + 2))
+    return 8 * (2 * stages + samples * (4 * n + 2))
 
 
 def check_compiled_run(
@@ -524,7 +522,7 @@ def check_compiled_run(
     step_name: str = "`dt`",
     reference: JointReference | None = None,
 ) -> None:
-    """Refuse a compiled run before its tables are built: `closed_loop_errors`, and its memory (`run_bytes`).
+    """Refuse a compiled run before anything is allocated: `closed_loop_errors`, and its memory (`run_bytes`).
 
     Parameters
     ----------
@@ -533,7 +531,7 @@ def check_compiled_run(
     controller_name : str
     conditions : Conditions
     grid : StepGrid
-        The run's steps (its stage tables are not built yet).
+        The run's steps.
     zoh : bool
     step_name : str
     reference : JointReference, optional
@@ -554,10 +552,8 @@ def check_compiled_run(
         step_name=step_name,
         reference=reference,
     )
-    loop = _loop(scenario, finger_name, controller_name, reference)
     n = scenario.fingers[finger_name].finger.n_joints
-    scheduled = loop is None or len(loop.K) > 1
-    need = run_bytes(n, stages=len(grid.stage_times), samples=len(grid.t_out), scheduled=scheduled)
+    need = run_bytes(n, stages=len(grid.stage_times), samples=len(grid.t_out))
     if need > _limits.MAX_RUN_BYTES:
         errors.append(
             f"{step_name}: {grid.n_steps} RK4 steps of {grid.step:g} s for the {n} joints of finger {finger_name!r} "

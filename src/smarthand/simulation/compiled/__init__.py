@@ -2,9 +2,8 @@
 
 ``single`` (one run, `simulate_compiled`), ``batch`` (`simulate_batch`),
 ``kernel_module`` (the kernels with the generated dynamics bound in),
-``tables`` (the reference at every stage), ``layout`` (what the kernels
-receive, by name) and ``kernels.py`` (the compiled loops themselves, a
-template copied into the on-disk cache).
+``layout`` (what the kernels receive, by name) and ``kernels.py`` (the
+compiled loops themselves, a template copied into the on-disk cache).
 """
 
 from smarthand.simulation.compiled.batch import BatchResult, BatchRun, RunMetric, simulate_batch

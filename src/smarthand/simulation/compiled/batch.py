@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
+from smarthand.control.laws import CompiledOuterLoop
 from smarthand.dynamics.finger_dynamics import engine_parameters
 from smarthand.dynamics.spatial_codegen import n_spatial_parameters
 from smarthand.models.conditions import Conditions
@@ -24,8 +25,8 @@ from smarthand.simulation.compiled.single import (
     check_sampling,
     compiled_result,
     failure_message,
+    reference_nodes,
 )
-from smarthand.simulation.compiled.tables import reference_table
 from smarthand.simulation.grid import StepGrid, check_graded, check_positive, control_step, step_grid
 from smarthand.simulation.metrics import METRIC_NAMES, Metrics
 from smarthand.simulation.preparation import scenario_reference, transient_rate
@@ -245,8 +246,8 @@ def simulate_batch(
     Runs are grouped by number of joints and kernel (ideal or with conditions); each group runs in one
     compiled parallel loop (Numba ``prange``, one run per iteration, threads over the cores), each run on
     its own step grid (horizon, output sampling, step: runs with equal grids share one). References and
-    LQR gain schedules are computed once per distinct finger path, LQR weights and grid and shared by the
-    runs that use them. Metrics are computed inside the compiled
+    LQR gain schedules (the nodes of their interpolants, evaluated inside the loop) are computed once per
+    distinct finger path and LQR weights and shared by the runs that use them. Metrics are computed inside the compiled
     loop from the output samples, exactly as `smarthand.simulation.metrics.tracking_metrics` computes them;
     trajectories are not kept unless asked. A run's result never depends on the other runs of its batch.
 
@@ -267,8 +268,8 @@ def simulate_batch(
     workers : int, optional
         Number of threads; default all cores (Numba's default).
     memory_budget : int
-        Bytes of precomputed tables (reference, gain schedules) held at once;
-        larger batches of distinct weights are processed in chunks.
+        Bytes of reference and gain-schedule nodes held at once;
+        larger batches of distinct paths and weights are processed in chunks.
     dt_initial : float, optional
         As in `simulate_compiled`: the step at t0 of a grid graded over each run's initial transient.
 
@@ -337,9 +338,9 @@ def simulate_batch(
         with _BATCH_LOCK:
             for (n, spatial, active), idx in groups.items():
                 module = kernels(n, conditions=active, spatial=spatial)
-                for chunk in _chunks(items, refs, idx, n, grids, memory_budget):
+                for chunk, outers in _chunks(items, refs, idx, grids, memory_budget):
                     batch = _run_chunk(
-                        items, refs, conds, chunk, n, spatial, grids, module, zoh, max_torque, keep_trajectories
+                        items, refs, conds, chunk, outers, n, spatial, grids, module, zoh, max_torque, keep_trajectories
                     )  # fmt: skip
                     for i, ok, message, traj in batch:
                         success[i] = ok
@@ -374,6 +375,12 @@ def _references(items: list[BatchRun]) -> list:
     return out
 
 
+def _concatenated(nodes: list[tuple]) -> tuple[NDArray[np.int64], list[NDArray[np.float64]]]:
+    """Row offsets, shape (len(nodes) + 1,), and the concatenation of each of the node arrays of `nodes`."""
+    offsets = np.cumsum([0] + [len(t) for t, *_ in nodes]).astype(np.int64)
+    return offsets, [np.ascontiguousarray(np.concatenate(arrays)) for arrays in zip(*nodes)]
+
+
 def _gain_key(run: BatchRun) -> tuple:
     """Runs with equal keys share one compiled outer loop (the LQR's by its weights and horizon)."""
     sc = run.scenario
@@ -382,42 +389,48 @@ def _gain_key(run: BatchRun) -> tuple:
     return ("other", run.controller, id(sc), run.finger)
 
 
-def _chunks(items: list[BatchRun], refs: list, idx: list[int], n: int, grids: list[StepGrid], budget: int):
-    """Split `idx` into chunks whose distinct reference tables and gain schedules fit in `budget` bytes."""
+def _chunks(items: list[BatchRun], refs: list, idx: list[int], grids: list[StepGrid], budget: int):
+    """Split `idx` into chunks whose distinct reference and gain nodes fit in `budget` bytes.
+
+    Yields ``(chunk, outers)``: the runs' indices and their compiled outer loops by `_gain_key`.
+    """
     chunk: list[int] = []
+    outers: dict[tuple, CompiledOuterLoop] = {}
     seen: set = set()
     used = 0
     for i in idx:
-        S = len(grids[i].stage_times)
-        cost = {"ref": S * 3 * n * 8, "lqr": S * 2 * n * n * 8}
-        keys = [("ref", id(refs[i]), id(grids[i])), (*_gain_key(items[i]), id(grids[i]))]
-        extra = sum(cost.get(k[0], 0) for k in keys if k not in seen)
+        r = items[i]
+        gk = _gain_key(r)
+        outer = outers[gk] if gk in outers else compiled_outer_loop(r.controller, r.scenario, r.finger)
+        cost = {
+            ("ref", id(refs[i])): sum(a.nbytes for a in reference_nodes(refs[i], grids[i])),
+            gk: sum(a.nbytes for a in outer.gain_nodes()),
+        }
+        extra = sum(c for k, c in cost.items() if k not in seen)
         if chunk and used + extra > budget:
-            yield chunk
-            chunk, seen, used = [], set(), 0
-            extra = sum(cost.get(k[0], 0) for k in keys)
+            yield chunk, outers
+            chunk, outers, seen, used = [], {}, set(), 0
+            extra = sum(cost.values())
         chunk.append(i)
-        seen.update(keys)
+        outers[gk] = outer
+        seen.update(cost)
         used += extra
     if chunk:
-        yield chunk
+        yield chunk, outers
 
 
-def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_torque, keep):
+def _run_chunk(items, refs, conds, chunk, outers, n, spatial, grids, module, zoh, max_torque, keep):
     """Run one chunk in the parallel kernel; yields ``(i, ok, message, (metrics, trajectory))`` per run."""
     m = len(chunk)
     grid_rows: dict[int, int] = {}  # id of a distinct grid -> its index in the chunk's grid arrays
     chunk_grids: list[StepGrid] = []
-    ref_rows: dict[tuple, int] = {}
-    ref_list = []
-    ref_used = 0
-    gain_rows: dict[tuple, tuple] = {}
-    gain_list = []
-    offset = 0
+    ref_rows: dict[int, int] = {}  # id of a distinct reference -> its index in the chunk's reference nodes
+    ref_nodes = []
+    gain_rows: dict[tuple, int] = {}
+    gain_nodes = []
     grid_of = np.empty(m, dtype=np.int64)
-    ref_off = np.empty(m, dtype=np.int64)
-    K_off = np.empty(m, dtype=np.int64)
-    K_step = np.empty(m, dtype=np.int64)
+    ref_of = np.empty(m, dtype=np.int64)
+    gain_of = np.empty(m, dtype=np.int64)
     res_off = np.zeros(m, dtype=np.int64)
     y0s = np.zeros((m, 3 * n))
     width = n_spatial_parameters(n) if spatial else 4 * n + 1
@@ -438,20 +451,16 @@ def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_to
             chunk_grids.append(grid)
         grid_of[row] = grid_rows[id(grid)]
         ref = refs[i]
-        key = (id(ref), id(grid))
-        if key not in ref_rows:
-            ref_rows[key] = ref_used
-            ref_list.append((ref, grid.stage_times))
-            ref_used += len(grid.stage_times)
-        ref_off[row] = ref_rows[key]
-        gk = (*_gain_key(r), id(grid))
+        if id(ref) not in ref_rows:
+            ref_rows[id(ref)] = len(ref_nodes)
+            ref_nodes.append(reference_nodes(ref, grid))
+        ref_of[row] = ref_rows[id(ref)]
+        gk = _gain_key(r)
+        outer = outers[gk]
         if gk not in gain_rows:
-            outer = compiled_outer_loop(r.controller, sc, r.finger, grid.stage_times)
-            gain_rows[gk] = (offset, outer)
-            gain_list.append(outer.K)
-            offset += len(outer.K)
-        K_off[row], outer = gain_rows[gk]
-        K_step[row] = 1 if len(outer.K) > 1 else 0
+            gain_rows[gk] = len(gain_nodes)
+            gain_nodes.append(outer.gain_nodes())
+        gain_of[row] = gain_rows[gk]
         kis[row] = outer.K_I
         nzs[row] = outer.n_internal
         y0s[row, : 2 * n] = np.concatenate([setup.initial_q, setup.initial_dq])
@@ -466,10 +475,8 @@ def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_to
     ts_all = np.concatenate([g.ts for g in chunk_grids])
     out_all = np.concatenate([g.out_steps for g in chunk_grids]).astype(np.int64)
     tout_all = np.concatenate([g.t_out for g in chunk_grids])
-    ref_all = np.empty((ref_used, 3, n))  # each table written in place: no concatenated copy
-    for (ref, times), start in zip(ref_list, ref_rows.values()):
-        reference_table(ref, times, n, out=ref_all[start : start + len(times)])
-    K_tab = np.ascontiguousarray(np.concatenate(gain_list))
+    ref_off, (rt_all, rV_all, rdV_all, rddV_all) = _concatenated(ref_nodes)
+    gain_off, (kt_all, kV_all, kdV_all, kddV_all) = _concatenated(gain_nodes)
     shape = (samples, n) if keep else (1, n)
     q_all, dq_all, tau_all = (np.empty(shape) for _ in range(3))
     metrics_out = np.empty((m, len(METRIC_NAMES), n))
@@ -485,11 +492,18 @@ def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_to
         pps=pps,
         pms=pms,
         same=same,
-        ref_all=ref_all,
+        rt_all=rt_all,
+        rV_all=rV_all,
+        rdV_all=rdV_all,
+        rddV_all=rddV_all,
         ref_off=ref_off,
-        K_tab=K_tab,
-        K_off=K_off,
-        K_step=K_step,
+        ref_of=ref_of,
+        kt_all=kt_all,
+        kV_all=kV_all,
+        kdV_all=kdV_all,
+        kddV_all=kddV_all,
+        gain_off=gain_off,
+        gain_of=gain_of,
         kis=kis,
         nzs=nzs,
         max_torque=max_torque,
@@ -512,10 +526,9 @@ def _run_chunk(items, refs, conds, chunk, n, spatial, grids, module, zoh, max_to
         if keep:
             r = items[i]
             grid = grids[i]
-            ref = ref_all[ref_off[row] : ref_off[row] + len(grid.stage_times)]
             rows = slice(res_off[row], res_off[row] + len(grid.t_out))
             traj = compiled_result(
-                r.finger, r.controller, grid, ref, q_all[rows].copy(), dq_all[rows].copy(), tau_all[rows].copy(),
+                r.finger, r.controller, grid, refs[i], q_all[rows].copy(), dq_all[rows].copy(), tau_all[rows].copy(),
                 sampling,
             )  # fmt: skip
         yield i, True, "ok", (metrics_out[row], traj)

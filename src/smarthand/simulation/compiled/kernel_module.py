@@ -1,5 +1,8 @@
 """The compiled kernel module of n-joint fingers: `kernels.py` with the generated dynamics bound in, cached on disk.
 
+The module's text is `kernels.py`'s, then the shared quintic Hermite's (`smarthand._hermite.hermite_source`, with
+which the loop evaluates the desired motion and the gain at every stage), then the binding of the dynamics.
+
 Planar fingers bind the dynamics generated from the Lagrangian derivation (`smarthand.dynamics.codegen`),
 inlined into the loops; spatial chains bind the straight-line CRBA and RNEA traced from the recursive
 algorithms (`smarthand.dynamics.spatial_codegen`), called, not inlined: they are a few thousand lines, and
@@ -13,6 +16,7 @@ from importlib import resources
 from types import ModuleType
 
 from smarthand._cache import source_module
+from smarthand._hermite import hermite_source
 from smarthand.dynamics.codegen import CODEGEN_VERSION, compiled_dynamics
 from smarthand.dynamics.spatial_codegen import compiled_spatial_dynamics
 
@@ -52,6 +56,7 @@ def kernels(n: int, *, conditions: bool = True, spatial: bool = False) -> Module
         f"N_JOINTS = {n}\n"
         f"CONDITIONS = {bool(conditions)}\n"
     )
-    body = _kernel_source() + binding
+    hermite = hermite_source('njit(cache=True, error_model="numpy", _nrt=False, inline="always")')
+    body = _kernel_source() + hermite + binding
     name = ("engine_spatial_n" if spatial else "engine_n") + f"{n}" + ("" if conditions else "_ideal")
     return source_module(name, body, dynamics_key=dyn.key, codegen_version=CODEGEN_VERSION)

@@ -1,7 +1,7 @@
 r"""Compiled kernels of the simulation engine: the RK4 closed loop, the tracking metrics, the batch.
 
 This file is not imported as a module. `smarthand.simulation.compiled.kernel_module`
-copies its text, with the shared quintic Hermite (`smarthand._hermite`), into
+copies its text, with the shared quintic Hermite (`smarthand._hermite.hermite_at`), into
 a generated module in the on-disk cache, below which it binds
 ``mass_matrix_and_bias`` to the generated dynamics of one number of joints
 ``n`` (`smarthand.dynamics.codegen`), ``N_JOINTS`` to ``n`` and ``CONDITIONS``
@@ -21,9 +21,12 @@ integral of the error). The outer loop is linear,
 and the torque is computed through the controller's model ``pm``:
 :math:`\tau = M(q)(\ddot q_d - u) + N(q, \dot q)` (eq. 32); the plant
 ``pp`` gives :math:`\ddot q = M_p(q)^{-1}(\tau - N_p(q, \dot q))` (eq. 25).
-``ref``, shape (2N + 1, 3, n), holds :math:`q_d, \dot q_d, \ddot q_d` at the
-stage times ``t_0, t_0 + h_0/2, t_1, ...``; ``K``, shape (m, n, 2n), the gain at
-those times (``kstep = 1``) or a constant gain (``m = 1``, ``kstep = 0``).
+The desired motion :math:`q_d, \dot q_d, \ddot q_d` and the gain :math:`K(t)` come as the nodes of
+their quintic Hermite interpolants (``rt, rV, rdV, rddV`` and ``kt, kV, kdV, kddV``: node times, values,
+first and second derivatives; a gain with one node is constant), evaluated inside the loop at each
+stage time ``t_k, (t_k + t_{k+1})/2, t_{k+1}`` (once per distinct time) by `hermite_at`: no table of the
+stage times is built. ``R``, shape (3, n), holds the stage's :math:`q_d, \dot q_d, \ddot q_d` and
+``Kt``, shape (1, n 2n), its gain, row-major (n, 2n).
 In the ideal kernel, when the plant is the controller's model (``same``) and the torque is feedback
 linearized, :math:`\ddot q = M^{-1}(M(\ddot q_d - u) + N - N) = \ddot q_d - u` exactly: the loop
 integrates that, and evaluates M and N once per step (at its first stage) for the torque, its
@@ -40,6 +43,7 @@ above ``max_torque`` in magnitude; ``fail = [code, t, joint, value]``.
 import numpy as np
 from numba import njit, prange
 
+from smarthand._hermite import hermite_at  # rebound in the generated module: its source, compiled inline
 from smarthand.simulation.compiled.layout import Cond
 
 #: Number of joints; rebound in the generated module (a compile-time constant there, so loops over joints unroll).
@@ -89,8 +93,8 @@ def mass_matrix_and_bias_pair(q, dq, p, M, N, pp, Mp, Np):  # rebound likewise
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def outer_law(q, dq, z, nz, ref, i, K, ik, ki, fl, a):
-    """The outer loop u = -K[ik] [e; de] - K_I z at ref[i]: ``a = ddq_d - u`` with `fl`, else ``a = -u``.
+def outer_law(q, dq, z, nz, R, Kt, ki, fl, a):
+    """The outer loop u = -K [e; de] - K_I z at the stage's reference `R`: ``a = ddq_d - u`` with `fl`, else ``-u``.
 
     Parameters
     ----------
@@ -100,14 +104,10 @@ def outer_law(q, dq, z, nz, ref, i, K, ik, ki, fl, a):
         Integral of the error [rad s]; read only if ``nz > 0``.
     nz : int
         Size of the internal state: 0 or n.
-    ref : ndarray, shape (2N + 1, 3, n)
-        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times [rad, rad/s, rad/s^2].
-    i : int
-        Stage index into `ref`.
-    K : ndarray, shape (m, n, 2n)
-        Gain table.
-    ik : int
-        Index into `K` of the gain to use.
+    R : ndarray, shape (3, n)
+        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage [rad, rad/s, rad/s^2].
+    Kt : ndarray, shape (1, 2n^2)
+        The gain at the stage, row-major (n, 2n).
     ki : ndarray, shape (n,)
         Diagonal integral gain.
     fl : bool
@@ -119,15 +119,15 @@ def outer_law(q, dq, z, nz, ref, i, K, ik, ki, fl, a):
     for r in range(n):
         u = 0.0
         for j in range(n):
-            u -= K[ik, r, j] * (ref[i, 0, j] - q[j]) + K[ik, r, n + j] * (ref[i, 1, j] - dq[j])
+            u -= Kt[0, 2 * n * r + j] * (R[0, j] - q[j]) + Kt[0, 2 * n * r + n + j] * (R[1, j] - dq[j])
         if nz > 0:
             u -= ki[r] * z[r]
-        a[r] = ref[i, 2, r] - u if fl else -u
+        a[r] = R[2, r] - u if fl else -u
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
-def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
-    """The outer loop u = -K[ik] [e; de] - K_I z at ref[i], and the torque into `tau`.
+def control_law(q, dq, z, nz, R, Kt, ki, fl, M, N, a, tau):
+    """The outer loop u = -K [e; de] - K_I z at the stage's reference `R`, and the torque into `tau`.
 
     With `fl` the torque is feedback linearized through the model's M(q), N(q, dq) (given in M, N):
     tau = M (ddq_d - u) + N; otherwise it is the outer loop's output itself, tau = -u (gains in N m units).
@@ -140,14 +140,10 @@ def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
         Integral of the error [rad s]; read only if ``nz > 0``.
     nz : int
         Size of the internal state: 0 or n.
-    ref : ndarray, shape (2N + 1, 3, n)
-        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times [rad, rad/s, rad/s^2].
-    i : int
-        Stage index into `ref`.
-    K : ndarray, shape (m, n, 2n)
-        Gain table [1/s^2, 1/s] (with `fl`; else in N m units).
-    ik : int
-        Index into `K` of the gain to use.
+    R : ndarray, shape (3, n)
+        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage [rad, rad/s, rad/s^2].
+    Kt : ndarray, shape (1, 2n^2)
+        The gain at the stage, row-major (n, 2n) [1/s^2, 1/s] (with `fl`; else in N m units).
     ki : ndarray, shape (n,)
         Diagonal integral gain [1/s^3] (with `fl`; else in N m units).
     fl : bool
@@ -162,7 +158,7 @@ def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
         Output: the torque [N m].
     """
     n = N_JOINTS
-    outer_law(q, dq, z, nz, ref, i, K, ik, ki, fl, a)
+    outer_law(q, dq, z, nz, R, Kt, ki, fl, a)
     for r in range(n):
         if fl:
             acc = N[r]
@@ -174,8 +170,8 @@ def control_law(q, dq, z, nz, ref, i, K, ik, ki, fl, M, N, a, tau):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
-    """Feedback-linearized torque into `tau` from ref[i] and K[ik]; leaves the model's M(q), N(q, dq) in M, N.
+def torque(q, dq, z, nz, R, Kt, ki, pm, M, N, a, tau):
+    """Feedback-linearized torque into `tau` from `R` and `Kt`; leaves the model's M(q), N(q, dq) in M, N.
 
     Parameters
     ----------
@@ -185,14 +181,10 @@ def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
         Integral of the error [rad s]; read only if ``nz > 0``.
     nz : int
         Size of the internal state: 0 or n.
-    ref : ndarray, shape (2N + 1, 3, n)
-        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times [rad, rad/s, rad/s^2].
-    i : int
-        Stage index into `ref`.
-    K : ndarray, shape (m, n, 2n)
-        Gain table [1/s^2, 1/s].
-    ik : int
-        Index into `K` of the gain to use.
+    R : ndarray, shape (3, n)
+        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage [rad, rad/s, rad/s^2].
+    Kt : ndarray, shape (1, 2n^2)
+        The gain, row-major (n, 2n) [1/s^2, 1/s].
     ki : ndarray, shape (n,)
         Diagonal integral gain [1/s^3].
     pm : ndarray, shape (P,)
@@ -207,7 +199,7 @@ def torque(q, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau):
         Output: the torque [N m].
     """
     mass_matrix_and_bias(q, dq, pm, M, N)
-    control_law(q, dq, z, nz, ref, i, K, ik, ki, True, M, N, a, tau)
+    control_law(q, dq, z, nz, R, Kt, ki, True, M, N, a, tau)
 
 
 @njit(cache=True, error_model="numpy", _nrt=False, inline="always")
@@ -264,15 +256,18 @@ def _fail(fail, code, t, j, value):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, cond, q_out, dq_out, tau_out,
-               e_out, fail, kk, S, q, dq, M, N, Mp, Np, L, B, Bt):  # fmt: skip
+def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh, cond,
+               q_out, dq_out, tau_out, e_out, fail, kk, S, q, dq, M, N, Mp, Np, L, B, Bt, R3, Kt3, cr, ck):  # fmt: skip
     """The RK4 loop of `run` on preallocated scratch, compiled without reference counting.
 
     One stage is written once (a loop over the four stages) so that the compiled loop stays small:
     kk (4, ny) holds the stage derivatives, S (11, n) the vectors z, a, tau, b, ddq, D, 1/D, the measured
     q and dq, the applied (held) torque and the sampled error; B (nb, n) and Bt (nb,) the commands in
-    flight and the times they reach the actuator.
+    flight and the times they reach the actuator; R3 (1, 3, n) and Kt3 (1, 1, 2n^2) the reference and the
+    gain at the stage, cr (6, n) and ck (6, 2n^2) the coefficients of their current Hermite intervals.
     """
+    R = R3[0]
+    Kt = Kt3[0]
     n = N_JOINTS
     steps = ts.shape[0] - 1
     ny = 2 * n + nz
@@ -296,6 +291,12 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
     for j in range(n):
         S[9, j] = 0.0
         S[10, j] = 0.0
+    if kt.shape[0] == 1:  # a constant gain
+        for j in range(Kt.shape[1]):
+            Kt[0, j] = kV[0, j]
+    at = -1  # the stage whose reference and gain R and Kt hold
+    kr = -1  # the Hermite intervals whose coefficients cr and ck hold
+    kg = -1
     o = 0
     for k in range(steps + 1):
         h = ts[k + 1] - ts[k] if k < steps else 0.0
@@ -313,6 +314,12 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 t = ts[k] + 0.5 * h
                 i = 2 * k + 1
                 c = 0.5 * h
+            if i != at:  # the reference and the gain at the stage time (stage 3's are the next step's first)
+                te = t if st != 1 else 0.5 * (ts[k] + ts[k + 1])  # the midpoint as `step_grid` has it
+                kr = hermite_at(rt, rV, rdV, rddV, te, kr, cr, R3, 0)
+                if kt.shape[0] > 1:
+                    kg = hermite_at(kt, kV, kdV, kddV, te, kg, ck, Kt3, 0)
+                at = i
             prev = st - 1 if st > 0 else 0
             for j in range(n):
                 q[j] = y[j] + c * kk[prev, j]
@@ -332,11 +339,11 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                         for j in range(n):
                             S[7, j] = q[j] + (sq * np.random.standard_normal() if sq > 0.0 else 0.0)  # noqa: NPY002
                             S[8, j] = dq[j] + (sdq * np.random.standard_normal() if sdq > 0.0 else 0.0)  # noqa: NPY002
-                            S[10, j] = ref[i, 0, j] - S[7, j]
+                            S[10, j] = R[0, j] - S[7, j]
                         if fl:
                             mass_matrix_and_bias(S[7], S[8], pm, M, N)
                         slot = pushed % nb
-                        control_law(S[7], S[8], S[0], nz, ref, i, K, i * kstep, ki, fl, M, N, S[1], B[slot])
+                        control_law(S[7], S[8], S[0], nz, R, Kt, ki, fl, M, N, S[1], B[slot])
                         for j in range(n):
                             if not abs(B[slot, j]) <= max_torque:
                                 return _fail(fail, 3, t, j, B[slot, j])
@@ -359,11 +366,11 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque, and its
                 # check against max_torque, at every step's first stage (so at every output sample); here only
                 # if the command is not finite, to report the torque that it makes
-                outer_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, S[1])
+                outer_law(q, dq, S[0], nz, R, Kt, ki, fl, S[1])
                 for j in range(n):
                     if not np.isfinite(S[1, j]):
                         mass_matrix_and_bias(q, dq, pm, M, N)
-                        control_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, M, N, S[1], S[2])
+                        control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
                         for r in range(n):
                             if not abs(S[2, r]) <= max_torque:
                                 return _fail(fail, 3, t, r, S[2, r])
@@ -377,7 +384,7 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                             Mp[r, j] = M[r, j]
                 else:
                     mass_matrix_and_bias_pair(q, dq, pm, M, N, pp, Mp, Np)
-                control_law(q, dq, S[0], nz, ref, i, K, i * kstep, ki, fl, M, N, S[1], S[2])
+                control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
                 for j in range(n):
                     if not abs(S[2, j]) <= max_torque:
                         return _fail(fail, 3, t, j, S[2, j])
@@ -392,14 +399,14 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
                 kk[st, j] = dq[j]
                 kk[st, n + j] = S[4, j]
             for j in range(nz):  # the integral's rate: the sampled error, or the error at this stage
-                kk[st, 2 * n + j] = S[10, j] if sampled else ref[i, 0, j] - q[j]
+                kk[st, 2 * n + j] = S[10, j] if sampled else R[0, j] - q[j]
             if st == 0:
                 if o < out_steps.shape[0] and out_steps[o] == k:
                     for j in range(n):
                         q_out[o, j] = y[j]
                         dq_out[o, j] = y[n + j]
                         tau_out[o, j] = S[2, j]
-                        e_out[o, j] = ref[i, 0, j] - y[j]
+                        e_out[o, j] = R[0, j] - y[j]
                     o += 1
                 if k == steps:
                     return 0
@@ -409,8 +416,8 @@ def _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque
 
 
 @njit(cache=True, error_model="numpy")
-def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, cond, q_out, dq_out, tau_out, e_out,
-        fail):  # fmt: skip
+def run(ts, out_steps, y0, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh, cond, q_out,
+        dq_out, tau_out, e_out, fail):  # fmt: skip
     """Integrate the closed loop with classical RK4 on the step grid `ts`, shape (N + 1,).
 
     Records q, dq, the applied tau and e = q_d - q at the steps `out_steps` into the ``*_out`` arrays.
@@ -430,12 +437,15 @@ def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh,
         Parameters of the plant and of the controller's model (`smarthand.dynamics.codegen.dynamics_parameters`).
     same : bool
         Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics once per step, see above).
-    ref : ndarray, shape (2N + 1, 3, n)
-        :math:`q_d, \\dot q_d, \\ddot q_d` at the stage times ``t_0, t_0 + h_0/2, t_1, ...`` [rad, rad/s, rad/s^2].
-    K : ndarray, shape (2N + 1, n, 2n) or (1, n, 2n)
-        The outer loop's gain at each stage time, or a constant gain [1/s^2, 1/s].
-    kstep : int
-        1 if `K` holds a gain per stage time, 0 if it is constant.
+    rt : ndarray, shape (m_r,)
+        Node times of the desired motion [s], increasing, ``m_r >= 2``.
+    rV, rdV, rddV : ndarray, shape (m_r, n)
+        :math:`q_d, \\dot q_d, \\ddot q_d` at those nodes and their time derivatives [rad, rad/s, rad/s^2,
+        rad/s^3] (`smarthand.kinematics.reference.JointReference.node_values`).
+    kt : ndarray, shape (m_k,)
+        Node times of the outer loop's gain [s], increasing; one node: a constant gain.
+    kV, kdV, kddV : ndarray, shape (m_k, 2n^2)
+        The gain (row-major (n, 2n)) at those nodes [1/s^2, 1/s] and its first and second time derivatives.
     ki : ndarray, shape (n,)
         Diagonal integral gain [1/s^3].
     nz : int
@@ -469,10 +479,12 @@ def run(ts, out_steps, y0, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh,
     if CONDITIONS and (cond[Cond.Q_NOISE] > 0.0 or cond[Cond.DQ_NOISE] > 0.0):
         # Numba's compiled generator: one state per thread, seeded here, so a run's noise is its seed's alone
         np.random.seed(np.uint32(cond[Cond.SEED]))  # noqa: NPY002 (Numba compiles only the legacy API)
-    return _integrate(ts, out_steps, y, pp, pm, same, ref, K, kstep, ki, nz, max_torque, zoh, cond, q_out, dq_out,
-                      tau_out, e_out, fail, np.zeros((4, ny)), np.zeros((11, n)), np.zeros(n), np.zeros(n),
-                      np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)),
-                      np.zeros((nb, n)), np.zeros(nb))  # fmt: skip
+    w = kV.shape[1]
+    return _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh,
+                      cond, q_out, dq_out, tau_out, e_out, fail, np.zeros((4, ny)), np.zeros((11, n)), np.zeros(n),
+                      np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)),
+                      np.zeros((nb, n)), np.zeros(nb), np.zeros((1, 3, n)), np.zeros((1, 1, w)), np.zeros((6, n)),
+                      np.zeros((6, w)))  # fmt: skip
 
 
 @njit(cache=True, error_model="numpy")
@@ -552,8 +564,9 @@ def metrics(t, e, tau, out):
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(
-    ts_all, ts_off, out_all, tout_all, out_off, grid_of, y0s, pps, pms, same, ref_all, ref_off, K_tab, K_off, K_step,
-    kis, nzs, max_torque, zoh, conds, keep, q_all, dq_all, tau_all, res_off, metrics_out, fails,
+    ts_all, ts_off, out_all, tout_all, out_off, grid_of, y0s, pps, pms, same, rt_all, rV_all, rdV_all, rddV_all,
+    ref_off, ref_of, kt_all, kV_all, kdV_all, kddV_all, gain_off, gain_of, kis, nzs, max_torque, zoh, conds, keep,
+    q_all, dq_all, tau_all, res_off, metrics_out, fails,
 ):  # fmt: skip
     """`run` for every row of the per-run arrays, in parallel over runs, with metrics into `metrics_out`.
 
@@ -582,16 +595,22 @@ def run_batch(
         Parameters of each run's plant and controller's model.
     same : ndarray of bool, shape (R,)
         Whether a run's plant and model parameters are equal.
-    ref_all : ndarray, shape (sum of stages, 3, n)
-        The distinct reference tables (see `run`'s `ref`), each on its grid's stage times, concatenated.
-    ref_off : ndarray of int, shape (R,)
-        Row of `ref_all` where each run's table starts (``2 N_g + 1`` rows).
-    K_tab : ndarray, shape (n_K, n, 2n)
-        The runs' gain tables, concatenated [1/s^2, 1/s].
-    K_off : ndarray of int, shape (R,)
-        Index in `K_tab` of each run's first gain.
-    K_step : ndarray of int, shape (R,)
-        1 if a run's gains are one per stage time (``2 N_g + 1`` rows from `K_off`), 0 if constant (one row).
+    rt_all : ndarray, shape (sum of m_r,)
+        The node times of the ``D`` distinct references (see `run`'s `rt`), concatenated [s].
+    rV_all, rdV_all, rddV_all : ndarray, shape (sum of m_r, n)
+        Their node values (see `run`'s `rV`, `rdV`, `rddV`), concatenated likewise.
+    ref_off : ndarray of int, shape (D + 1,)
+        Reference ``d``'s nodes are rows ``[ref_off[d], ref_off[d + 1])``.
+    ref_of : ndarray of int, shape (R,)
+        The reference of each run.
+    kt_all : ndarray, shape (sum of m_k,)
+        The node times of the ``E`` distinct gains (see `run`'s `kt`), concatenated [s].
+    kV_all, kdV_all, kddV_all : ndarray, shape (sum of m_k, 2n^2)
+        Their node values (see `run`'s `kV`, `kdV`, `kddV`), concatenated likewise.
+    gain_off : ndarray of int, shape (E + 1,)
+        Gain ``e``'s nodes are rows ``[gain_off[e], gain_off[e + 1])``.
+    gain_of : ndarray of int, shape (R,)
+        The gain of each run.
     kis : ndarray, shape (R, n)
         Diagonal integral gain of each run [1/s^3].
     nzs : ndarray of int, shape (R,)
@@ -622,10 +641,8 @@ def run_batch(
         out_steps = out_all[out_off[g] : out_off[g + 1]]
         t_out = tout_all[out_off[g] : out_off[g + 1]]
         n_out = t_out.shape[0]
-        stages = 2 * ts.shape[0] - 1
-        ref = ref_all[ref_off[r] : ref_off[r] + stages]
-        m = stages if K_step[r] else 1
-        K = K_tab[K_off[r] : K_off[r] + m]
+        r0, r1 = ref_off[ref_of[r]], ref_off[ref_of[r] + 1]
+        g0, g1 = gain_off[gain_of[r]], gain_off[gain_of[r] + 1]
         if keep:
             q_out = q_all[res_off[r] : res_off[r] + n_out]
             dq_out = dq_all[res_off[r] : res_off[r] + n_out]
@@ -636,8 +653,9 @@ def run_batch(
             tau_out = np.empty((n_out, n))
         e_out = np.empty((n_out, n))
         code = run(
-            ts, out_steps, y0s[r], pps[r], pms[r], same[r], ref, K, K_step[r], kis[r], nzs[r], max_torque, zoh,
-            conds[r], q_out, dq_out, tau_out, e_out, fails[r],
+            ts, out_steps, y0s[r], pps[r], pms[r], same[r], rt_all[r0:r1], rV_all[r0:r1], rdV_all[r0:r1],
+            rddV_all[r0:r1], kt_all[g0:g1], kV_all[g0:g1], kdV_all[g0:g1], kddV_all[g0:g1], kis[r], nzs[r],
+            max_torque, zoh, conds[r], q_out, dq_out, tau_out, e_out, fails[r],
         )  # fmt: skip
         if code == 0:
             metrics(t_out, e_out, tau_out, metrics_out[r])
@@ -646,7 +664,7 @@ def run_batch(
 
 
 @njit(cache=True, error_model="numpy")
-def torque_loop(reps, q, dq, z, nz, ref, i, K, ik, ki, pm):
+def torque_loop(reps, q, dq, z, nz, R, Kt, ki, pm):
     """Call `torque` `reps` times with a drifting q (for timing one controller step); returns a checksum.
 
     Parameters
@@ -659,14 +677,10 @@ def torque_loop(reps, q, dq, z, nz, ref, i, K, ik, ki, pm):
         Integral of the error [rad s]; read only if ``nz > 0``.
     nz : int
         Size of the internal state: 0 or n.
-    ref : ndarray, shape (2N + 1, 3, n)
-        The reference at the stage times [rad, rad/s, rad/s^2].
-    i : int
-        Stage index into `ref`.
-    K : ndarray, shape (m, n, 2n)
-        Gain table [1/s^2, 1/s].
-    ik : int
-        Index into `K` of the gain to use.
+    R : ndarray, shape (3, n)
+        :math:`q_d, \\dot q_d, \\ddot q_d` [rad, rad/s, rad/s^2].
+    Kt : ndarray, shape (1, 2n^2)
+        The gain, row-major (n, 2n) [1/s^2, 1/s].
     ki : ndarray, shape (n,)
         Diagonal integral gain [1/s^3].
     pm : ndarray, shape (P,)
@@ -686,6 +700,6 @@ def torque_loop(reps, q, dq, z, nz, ref, i, K, ik, ki, pm):
     acc = 0.0
     for _ in range(reps):
         qq[0] += 1e-9
-        torque(qq, dq, z, nz, ref, i, K, ik, ki, pm, M, N, a, tau)
+        torque(qq, dq, z, nz, R, Kt, ki, pm, M, N, a, tau)
         acc += tau[0]
     return acc

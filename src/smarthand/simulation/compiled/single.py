@@ -14,9 +14,10 @@ code:
 * **Controller**: the registered controller's compiled form
   (`smarthand.control.compiled_outer_loop`), a linear outer loop
   :math:`u = -K(t)[e; \dot e] - K_I z`, :math:`\dot z = e`, with :math:`K(t)`
-  tabulated at every stage time ``t_k, t_k + h/2, t_{k+1}`` (the LQR's from the
-  fast Riccati solver), as is the reference (`tables`), so the loop does no
-  inverse kinematics and no Riccati work.
+  (the LQR's from the fast Riccati solver) and the reference given by the nodes
+  of their quintic Hermite interpolants and evaluated inside the loop at every
+  stage time ``t_k, (t_k + t_{k+1})/2, t_{k+1}``, so the loop does no inverse
+  kinematics and no Riccati work, and no table of the stage times is built.
 * **Controller sampling**: with ``sampling="stage"`` (default) the controller
   is evaluated at every RK4 stage, at the stage's time and state: RK4 then
   integrates the continuous-time closed loop to fourth order, which is what
@@ -39,6 +40,7 @@ code:
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -55,12 +57,11 @@ from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
 from smarthand.simulation.compiled.kernel_module import kernels
 from smarthand.simulation.compiled.layout import condition_vector, kernel_conditions_active, plant_vector
-from smarthand.simulation.compiled.tables import reference_table
 from smarthand.simulation.grid import StepGrid, check_positive, control_step, run_step_grid
 from smarthand.simulation.preparation import check_compiled_run, scenario_reference, transient_rate
 from smarthand.simulation.result import RUNAWAY_TORQUE, SimulationDivergedError, SimulationResult, divergence_message
 
-__all__ = ["SAMPLING_MODES", "compiled_result", "simulate_compiled"]
+__all__ = ["SAMPLING_MODES", "compiled_result", "reference_nodes", "simulate_compiled"]
 
 #: How the controller is sampled within a step (see the module docstring).
 SAMPLING_MODES = ("stage", "zoh")
@@ -142,31 +143,54 @@ def check_finger(scenario: Scenario, finger_name: str, name: str = "finger") -> 
         raise SmarthandError(f"`{name}` must be one of {sorted(scenario.fingers)}, got {finger_name!r}")
 
 
+def reference_nodes(reference: JointReference | Callable, grid: StepGrid) -> tuple[NDArray[np.float64], ...]:
+    """The nodes of the quintic Hermite interpolant from which the kernels evaluate the desired motion.
+
+    A `JointReference`'s own (`JointReference.node_values`); any other callable ``t -> (q_d, dq_d, ddq_d)``
+    is called once on the grid's stage times, which become the nodes: the loop then reads its values there
+    exactly.
+
+    Parameters
+    ----------
+    reference : JointReference or callable
+    grid : StepGrid
+
+    Returns
+    -------
+    t, q_d, dq_d, ddq_d : ndarray, shapes (m,), (m, n)
+        Node times [s] and the desired motion there [rad, rad/s, rad/s^2], C-contiguous.
+    """
+    if isinstance(reference, JointReference):
+        return reference.node_values
+    t = grid.stage_times
+    return (t, *(np.ascontiguousarray(np.asarray(a, dtype=float).reshape(len(t), -1)) for a in reference(t)))
+
+
 def compiled_result(
-    finger: str, controller: str, grid: StepGrid, ref: NDArray[np.float64], q, dq, tau, sampling: str
+    finger: str, controller: str, grid: StepGrid, reference: JointReference | Callable, q, dq, tau, sampling: str
 ) -> SimulationResult:
-    """The `SimulationResult` of a compiled run that reached tf; `ref` is its stage table (2N + 1, 3, n).
+    """The `SimulationResult` of a compiled run that reached tf.
 
     Parameters
     ----------
     finger, controller : str
         Names.
     grid : StepGrid
-    ref : ndarray, shape (2N + 1, 3, n)
-        The reference at the stage times.
+    reference : JointReference or callable
+        The run's desired motion.
     q, dq, tau : ndarray, shape (m, n)
         The recorded output samples [rad, rad/s, N m].
     sampling : str
         The controller sampling used.
     """
-    out = 2 * grid.out_steps
     N = grid.n_steps
+    q_des, dq_des, _ = reference(grid.ts[grid.out_steps])  # the output steps' times, as the loop has them
     return SimulationResult(
         finger=finger,
         controller=controller,
         t=grid.t_out.copy(),
-        q_des=ref[out, 0].copy(),
-        dq_des=ref[out, 1].copy(),
+        q_des=q_des,
+        dq_des=dq_des,
         q=q,
         dq=dq,
         tau=tau,
@@ -192,8 +216,10 @@ class PreparedRun:
     ----------
     n : int
     grid : StepGrid
-    ref : ndarray, shape (2N + 1, 3, n)
-        The reference at the stage times.
+    reference : JointReference or callable
+        The desired motion.
+    ref_nodes : tuple of ndarray
+        The nodes the kernel evaluates it from (`reference_nodes`).
     outer : CompiledOuterLoop
     y0 : ndarray, shape (3n,)
         Initial ``[q, dq, z]``.
@@ -211,7 +237,8 @@ class PreparedRun:
 
     n: int
     grid: StepGrid
-    ref: NDArray[np.float64]
+    reference: JointReference | Callable
+    ref_nodes: tuple
     outer: CompiledOuterLoop
     y0: NDArray[np.float64]
     pp: NDArray[np.float64]
@@ -227,6 +254,8 @@ class PreparedRun:
         m = len(self.grid.t_out)
         q, dq, tau, e = (np.empty((m, self.n)) for _ in range(4))
         fail = np.zeros(4)
+        rt, rV, rdV, rddV = self.ref_nodes
+        kt, kV, kdV, kddV = self.outer.gain_nodes()
         code = self.kernels.run(
             ts=self.grid.ts,
             out_steps=self.grid.out_steps,
@@ -234,9 +263,14 @@ class PreparedRun:
             pp=self.pp,
             pm=self.pm,
             same=self.same,
-            ref=self.ref,
-            K=self.outer.K,
-            kstep=1 if len(self.outer.K) > 1 else 0,
+            rt=rt,
+            rV=rV,
+            rdV=rdV,
+            rddV=rddV,
+            kt=kt,
+            kV=kV,
+            kdV=kdV,
+            kddV=kddV,
             ki=self.outer.K_I,
             nz=self.outer.n_internal,
             max_torque=self.max_torque,
@@ -319,8 +353,7 @@ def prepare_run(
         scenario.t0, scenario.tf, step=step, dt_out=d_out, conditions=cond, dt_initial=dt_initial, rate=rate, zoh=zoh
     )
     check_compiled_run(scenario, finger_name, controller_name, conditions=cond, grid=grid, zoh=zoh, reference=ref)
-    outer = compiled_outer_loop(controller_name, scenario, finger_name, grid.stage_times)
-    table = reference_table(ref, grid.stage_times, n)
+    outer = compiled_outer_loop(controller_name, scenario, finger_name)
     pm = engine_parameters(setup.finger, scenario.gravity_vector(finger_name))
     g_plant = scenario.gravity if plant_gravity is None else float(plant_gravity)
     pp = plant_vector(plant, setup.finger, g_plant * np.array(setup.gravity_direction), cond, "plant")
@@ -328,7 +361,8 @@ def prepare_run(
     return PreparedRun(
         n=n,
         grid=grid,
-        ref=table,
+        reference=ref,
+        ref_nodes=reference_nodes(ref, grid),
         outer=outer,
         y0=y0,
         pp=pp,
@@ -371,8 +405,9 @@ def simulate_compiled(
         A key of `smarthand.control.CONTROLLERS` with a compiled form (all the built-in ones).
     dt : float
         Largest RK4 step [s]; default 1 ms.
-    reference : JointReference, optional
-        Reuse an already built reference.
+    reference : JointReference or callable, optional
+        Reuse an already built reference; any callable ``t -> (q_d, dq_d, ddq_d)`` (arrays of shape
+        ``t.shape + (n,)``) is sampled at the stage times.
     ik : str, optional
         Inverse-kinematics method of the desired trajectory; default the finger's ``ik``.
     dt_out : float, optional
@@ -448,4 +483,4 @@ def simulate_compiled(
     code, q, dq, tau, _e, fail = prep.run()
     if code != 0:
         raise SimulationDivergedError(failure_message(fail, prep.max_torque))
-    return compiled_result(finger_name, controller_name, prep.grid, prep.ref, q, dq, tau, sampling)
+    return compiled_result(finger_name, controller_name, prep.grid, prep.reference, q, dq, tau, sampling)
