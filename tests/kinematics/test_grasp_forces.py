@@ -8,7 +8,8 @@ r"""The internal-force balance of a grasp and the posture at which a pad meets a
 * Every pad pushing one way: refused at any friction below 1 (a one-line error).
 * `surface_posture`: the fingertip at the asked signed distance from a sphere, a box and a cylinder to 1e-10 m,
   within the joint limits; an object out of reach gives None.
-* `GraspObject.signed_distance`: closed forms for points on the axes, inside and outside, and a turned cylinder.
+* `GraspObject.signed_distance`: closed forms for points on the axes, inside and outside, a cylinder turned about x
+  and a box turned 30 deg about z (asymmetric: a transposed rotation fails it); bad contacts are one-line errors.
 """
 
 from __future__ import annotations
@@ -51,6 +52,18 @@ def test_a_lone_push_needs_friction_and_is_refused_without():
     assert f.shares[2] == min(f.shares) and np.all(f.friction_needed <= 1.0 + 1e-9)
 
 
+@pytest.mark.parametrize(
+    "points, normals",
+    [([], []), ([[0, 0, 0], [1, 0, 0]], [[1, 0, 0]]), ([[0, 0, 0], [np.nan, 0, 0]], [[1, 0, 0], [-1, 0, 0]]),
+     ([[0, 0, 0], [1, 0, 0]], [[1, 0, 0], [0, 0, 0]])],
+    ids=["empty", "mismatched", "nan", "zero-normal"],
+)  # fmt: skip
+def test_bad_contacts_are_one_line_errors(points, normals):
+    with pytest.raises(SmarthandError, match=r"^`points` and `normals` must") as info:
+        internal_forces(points, normals, [0, 0, 0], 0.5)
+    assert "\n" not in str(info.value)
+
+
 def test_pads_pushing_one_way_are_refused():
     points = [[0, 0, 0], [0, 0.01, 0]]
     with pytest.raises(SmarthandError, match="cannot balance") as info:
@@ -68,6 +81,14 @@ def test_signed_distance_closed_forms():
     # turned about x: its axis along the hand's y, so a point 0.04 m along y is inside, one along z outside
     np.testing.assert_allclose(bar.signed_distance([[0, 0.04, 0], [0, 0, 0.03]]), [-0.01, 0.02], atol=1e-15)
     np.testing.assert_allclose(bar.surface_normal([0, 0, 0.03]), [0, 0, 1], atol=1e-7)
+    # an asymmetric turn (yaw 30 deg) of a box: the point 10 mm along the box's own x is on its x face
+    yaw = np.radians(30.0)
+    tilted = GraspObject("box", (0.02, 0.04, 0.06), 0.01, 1.0, (0.0, 0.0, 0.0), rpy=(0.0, 0.0, yaw))
+    own_x = np.array([np.cos(yaw), np.sin(yaw), 0.0])
+    np.testing.assert_allclose(tilted.signed_distance([0.03 * own_x, 0.01 * own_x]), [0.02, 0.0], atol=1e-15)
+    np.testing.assert_allclose(tilted.surface_normal(0.03 * own_x), own_x, atol=1e-7)
+    with pytest.raises(SmarthandError, match="no nearest surface direction"):
+        ball.surface_normal([0.0, 0.0, 0.0])
 
 
 @pytest.fixture(scope="module")

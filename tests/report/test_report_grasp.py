@@ -120,7 +120,8 @@ def test_the_headline_is_the_records(grasp_report, record):
     assert record["held"] is True
     assert "<b>The square is held</b>" in glance
     assert f"<b>{1e3 * record['max_displacement_m']:.3g} mm</b>" in glance
-    assert f"Grip set-point <b>{record['grip_force_N']:.4g} N</b> per finger" in glance
+    each = ", ".join(f"{f} {v:.4g}" for f, v in record["grip_forces_N"].items())
+    assert f"Grip set-points <b>{each} N</b>: the friction limit" in glance
     assert f"<b>{record['weight_balance']:.3g}</b>" in glance
 
 

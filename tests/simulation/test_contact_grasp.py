@@ -82,6 +82,10 @@ def test_grasp_type_errors(paper):
         plan_grasp(hand, square, grasp="lateral_pinch")  # the index's side is nowhere near the square
     with pytest.raises(SmarthandError, match=r"^a tripod needs finger\(s\) \['middle'\], which hand 'paper' lacks"):
         plan_grasp(hand, square, grasp="tripod")
+    with pytest.raises(SmarthandError, match=r"^`fingers` of a lateral_pinch must be two distinct names"):
+        plan_grasp(hand, square, grasp="lateral_pinch", fingers=("thumb", "index", "thumb"))
+    with pytest.raises(SmarthandError, match=r"^`fingers` must be among \['thumb', 'index'\], got 'middle'"):
+        plan_grasp(hand, square, grasp="tripod", fingers=("thumb", "index", "middle"))
 
 
 def _controller(paper, plan, **kwargs):

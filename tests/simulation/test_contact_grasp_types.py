@@ -3,13 +3,15 @@ r"""The five-finger preset's multi-finger grasps in MuJoCo: each holds its objec
 Oracles and tolerances:
 
 * The plan: every pad target at the asked depth in the object (signed distance = pad radius - press, to 1e-9 m),
-  its contact normal the surface's, and the normal-force shares those of the balance (`internal_forces`, 1e-12);
+  its contact normal the surface's, and the normal-force shares those of the balance (`internal_forces`, 1e-12),
+  whose forces put no net force (1e-9) or moment (1e-10 N m per N) on the object, each within the friction
+  allowed (half of mu = 1);
   a lateral pinch's index is a support at its closed posture whose side's contact lies on the plate (1e-9 m),
   its normal opposite the thumb's.
 * Holding (issue 14's "each grasp type of the five-finger preset holds a suitable object"): with a 1 N grip the
   tripod's 30 mm ball (10 g), the spherical grasp's 50 mm ball (30 g), the cylindrical grasp's 30 mm bar (30 g)
   and the lateral pinch's 20 x 4 x 20 mm plate (5 g) move at most 1 mm in the 2 s after their support is removed
-  (measured 0.46, 0.36, 0.14 and 0.48 mm); every regulating finger switches to contact once and stays, and
+  (measured 0.46, 0.29, 0.14 and 0.48 mm); every regulating finger switches to contact once and stays, and
   presses with its set-point to 10 % at the end (measured within 6 %); the lateral pinch's index, a support,
   never switches; the net contact force balances the weight to 1 %; the couplings hold to 1e-3 rad. In the
   tripod, spherical and cylindrical grasps only the pads touch the object (`simulate_grasp`'s
@@ -62,9 +64,15 @@ def test_the_plan_touches_the_surface_and_balances(five, grasp):
         assert abs(float(obj.signed_distance(index.contact))) < 1e-9
         np.testing.assert_allclose(plan.finger("thumb").normal @ index.normal, -1.0, atol=1e-9)
         return
-    shares = internal_forces([f.contact for f in plan.fingers], [f.normal for f in plan.fingers], obj.position, 0.5)
-    np.testing.assert_allclose(shares.shares, [f.share for f in plan.fingers], atol=1e-12)
+    points, normals = np.array([f.contact for f in plan.fingers]), np.array([f.normal for f in plan.fingers])
+    forces = internal_forces(points, normals, obj.position, 0.5)
+    np.testing.assert_allclose(forces.shares, [f.share for f in plan.fingers], atol=1e-12)
     assert max(f.share for f in plan.fingers) == 1.0
+    # the identity the shares must satisfy: with their friction, no net force or moment, within half of mu = 1
+    f = forces.shares[:, None] * normals + forces.tangential
+    np.testing.assert_allclose(f.sum(axis=0), 0.0, atol=1e-9)
+    np.testing.assert_allclose(np.cross(points - obj.position, f).sum(axis=0), 0.0, atol=1e-10)
+    assert np.all(np.linalg.norm(forces.tangential, axis=1) <= 0.5 * forces.shares + 1e-9)
 
 
 @pytest.mark.parametrize("grasp", GRASPS)

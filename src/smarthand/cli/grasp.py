@@ -223,7 +223,7 @@ def cmd_grasp(args: argparse.Namespace) -> int:
         write_report(tmp, name=out.name)
     verdict = "held" if result.held else "NOT held"
     print(
-        f"{verdict}: the {obj.shape} moved {1e3 * result.max_displacement:.3g} mm in the {result.hold_window:g} s "
+        f"{verdict}: the {obj.name} moved {1e3 * result.max_displacement:.3g} mm in the {result.hold_window:g} s "
         f"after its support was removed (grip {', '.join(f'{f:.3g}' for f in result.grip_forces)} N, friction limit "
         f"{result.friction_limit:.3g} N vs weight {result.weight:.3g} N); wrote {out} (report.html: open it in a "
         "browser)"

@@ -156,7 +156,7 @@ class GripParameters:
         contact's normal leaves the range of the fingertip's motion (`FingerGrasp.reach` < 0.99: a planar
         finger pressing a surface that is not square to its plane, where the feed-forward :math:`F_d n` leaves
         the normal force undetermined and friction takes part of it — measured on the five-finger lateral pinch:
-        0.58 N for 1 N without the loop, 1.000 N with it), else 0 (off: on the paper's pinch, whose normals lie
+        0.38 N for 1 N without the loop, 1.000 N with it), else 0 (off: on the paper's pinch, whose normals lie
         in the fingers' plane, 20 1/s settles the forces on 1.0000 N but cancels the damping along the grip
         axis, and the pinched object drifted 3.6 mm in 2 s). Used directly, None is off.
     normal_stiffness : float

@@ -34,7 +34,7 @@ given in any orientation (`GraspObject.rpy`):
   the pad and the **normal** the surface's inward normal there;
 * the **approach**: from the posture nearest the target's at which the pad is `clearance` outside the surface
   (`surface_posture` again), a joint-space cubic to the target (`GraspPlan.straight_approach` is false); a finger
-  that could push along less than a quarter of the normal at the target (`reach_direction`: a planar finger
+  that could push along less than half of the normal at the target (`reach_direction`: a planar finger
   pushes in its plane) is refused;
 * the **normal-force shares**: the most even normal forces that, with at most `friction_margin` of the object's
   friction coefficient, put no net force or moment on the object (`smarthand.kinematics.grasp_forces`); each
@@ -73,8 +73,9 @@ __all__ = ["GRASP_TYPES", "FingerGrasp", "GraspPlan", "grasp_fingers", "plan_gra
 
 #: The grasp types of issue 14.
 GRASP_TYPES = ("tip_pinch", "tripod", "lateral_pinch", "cylindrical", "spherical")
-#: The least part of the inward normal a finger must be able to push along (`reach_direction`).
-_MIN_REACH = 0.25
+#: The least part of the inward normal a finger must be able to push along (`reach_direction`'s length: the
+#: cosine of the normal's angle to the fingertip's range of motion, here 60 deg).
+_MIN_REACH = 0.5
 #: How far behind the fingertip a multi-finger grasp's distal link may touch the object (a fingertip pad's length,
 #: our estimate) [m].
 _PAD_LENGTH = 6e-3
@@ -110,13 +111,15 @@ class FingerGrasp:
     q_pre, q_target : ndarray, shape (n,)
         Joint angles placing the fingertip at `pre_contact` and at `target` [rad].
     share : float
-        The finger's normal force over the grip force (the largest finger's), in (0, 1].
+        The finger's normal force over the grip force (the largest finger's), in (0, 1]; a support's (a lateral
+        pinch's index) is the force it bears, the thumb's.
     regulated : bool
         Whether the finger regulates its grip force in contact (false: a support, holding its posture with the
         approach law, e.g. the index in a lateral pinch).
     reach : float
-        The part of the inward normal the fingertip can push along at the target (`reach_direction`), in
-        (0, 1]: 1 where the normal lies in the fingertip's range of motion.
+        The part of the inward normal the fingertip can push along at the target (the length of its
+        projection on the fingertip's range of motion, `reach_direction`), in (0, 1]: 1 where the normal lies in
+        that range.
     """
 
     finger: str
@@ -231,7 +234,7 @@ def plan_grasp(
         The depth of the approach's end inside the face [m].
     link_radius : float, optional
         If given, the links' capsule radius [m]: a plan whose links (sampled every 1/40 of a link) come within it
-        of the object's bounding box at the pre-contact or the target posture, away from the pad, is not used
+        of the object (its signed distance) at the pre-contact or the target posture, away from the pad, is not used
         (the next height is tried; if none clears, the refusal says so). Default: links are not checked (the
         paper's planar fingers, whose links do not collide).
     friction_margin : float
@@ -246,10 +249,14 @@ def plan_grasp(
     SmarthandError
         For an unknown grasp type or finger, or a grasp the fingers cannot reach (one line).
     """
-    default = grasp_fingers(hand, grasp)  # checks the grasp type
-    fingers = default if fingers is None else tuple(fingers)
-    if len(set(fingers)) != len(fingers) or len(fingers) < 2 or (grasp == "tip_pinch" and len(fingers) != 2):
-        what = "two" if grasp == "tip_pinch" else "at least two distinct"
+    if fingers is None:
+        fingers = grasp_fingers(hand, grasp)
+    elif grasp not in GRASP_TYPES:
+        raise SmarthandError(f"`grasp` must be one of {list(GRASP_TYPES)}, got {grasp!r}")
+    fingers = tuple(fingers)
+    pair = grasp in ("tip_pinch", "lateral_pinch")
+    if len(set(fingers)) != len(fingers) or len(fingers) < 2 or (pair and len(fingers) != 2):
+        what = "two distinct" if pair else "at least two distinct"
         raise SmarthandError(f"`fingers` of a {grasp} must be {what} names, got {fingers!r}")
     for name in fingers:
         if name not in hand.finger_names:
@@ -337,11 +344,11 @@ def _close_onto(hand, obj, grasp, name, guess, pad_radius, clearance, press, lin
         )
     target = to_hand(fingertip_position(chain, q_target))
     n = -obj.surface_normal(target)
-    reach = reach_direction(chain, mount, q_target, n)
-    if float(reach @ n) < _MIN_REACH:
+    reach = float(np.linalg.norm(reach_direction(chain, mount, q_target, n)))
+    if reach < _MIN_REACH:
         raise SmarthandError(
             f"the {grasp} of {_where(obj)} is unreachable: finger {name!r} could push along only "
-            f"{float(reach @ n):.2f} of the contact's normal (at least {_MIN_REACH:.2f})"
+            f"{reach:.2f} of the contact's normal (at least {_MIN_REACH:.2f}: within 60 deg of its range)"
         )
     q_pre = surface_posture(chain, mount, obj, pad_radius + clearance, q_target)
     if q_pre is None:
@@ -356,7 +363,7 @@ def _close_onto(hand, obj, grasp, name, guess, pad_radius, clearance, press, lin
         raise SmarthandError(
             f"the {grasp} of {_where(obj)} is unreachable: the links of finger {name!r} would pass through the object"
         )
-    return name, target + pad_radius * n, n, pre, target, q_pre, q_target, float(reach @ n)
+    return name, target + (pad_radius - press) * n, n, pre, target, q_pre, q_target, reach
 
 
 def _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, margin) -> GraspPlan:

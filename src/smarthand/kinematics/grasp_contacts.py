@@ -76,7 +76,8 @@ def surface_posture(
         x = R @ tip + o
         g = float(obj.signed_distance(x)) - level
         if abs(g) < tol:
-            return q
+            inside = np.all(q >= lo - 1e-12) and np.all(q <= hi + 1e-12)  # a coupled joint may pass its limit
+            return q if inside else None
         stalled = stalled + 1 if abs(g) > 0.5 * best else 0
         if stalled > 4:  # held at a joint limit: out of reach
             return None
@@ -107,7 +108,8 @@ def reach_direction(finger: SpatialFinger, mount: Mount, q: ArrayLike, direction
     Returns
     -------
     ndarray, shape (3,)
-        The projection (not normalised), hand frame.
+        The projection (not normalised), hand frame: its length is the cosine of the direction's angle to the
+        fingertip's range of motion.
     """
     A = mount.rotation @ fingertip_jacobian(finger, np.asarray(q, dtype=float)) @ finger.coupling_matrix
     return A @ np.linalg.lstsq(A, np.asarray(direction, dtype=float), rcond=None)[0]

@@ -13,11 +13,13 @@ each inside its friction cone. `internal_forces` solves the linear programme (Sc
           s \le \lambda_i \le 1, \quad |\beta_{i1}| + |\beta_{i2}| \le \mu\,\lambda_i :
 
 the most even normal forces (the smallest as large as it can be against the largest) that balance with at most
-the friction :math:`\mu` (a pyramid inside the cone of that coefficient), and among those the least friction.
-Where the normals alone balance (two opposite pads, a sphere's normals through its centre spanning the origin)
-no friction is asked. The normal forces, scaled to the largest, are the fingers' set-points' shares. The
-object's weight is left out: it is carried by friction once the support is removed, and whether it is, is what
-the grasp run measures.
+the friction :math:`\mu` (a pyramid inside the cone of that coefficient), and among those the least friction. It
+is solved first with :math:`\mu = 0`: where the normals alone balance with the smallest force at least a
+quarter of the largest (two opposite pads; pads round a ball whose normals span the origin), that is the answer
+and no friction is asked — friction left unused is what holds the object's weight. Otherwise it is solved with
+the friction given. The normal forces, scaled to the largest, are the fingers' set-points' shares. The weight is
+left out of the balance: it is carried by friction once the support is removed, and whether it is, is what the
+grasp run measures.
 """
 
 from __future__ import annotations
@@ -31,6 +33,9 @@ from scipy.optimize import linprog
 from smarthand._validation import SmarthandError
 
 __all__ = ["InternalForces", "internal_forces"]
+
+#: The smallest share (against the largest) at which the normals alone are an answer.
+_EVEN_ENOUGH = 0.25
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +72,7 @@ def internal_forces(points: ArrayLike, normals: ArrayLike, centre: ArrayLike, fr
     points : array_like, shape (m, 3)
         Contact points [m].
     normals : array_like, shape (m, 3)
-        Inward unit normals (the directions the fingers push).
+        Inward normals (the directions the fingers push; normalised here).
     centre : array_like, shape (3,)
         The point moments are taken about (the object's centre) [m].
     friction : float
@@ -83,8 +88,19 @@ def internal_forces(points: ArrayLike, normals: ArrayLike, centre: ArrayLike, fr
         If no contact forces with positive normal components balance within `friction` (e.g. every finger
         pushing one way).
     """
-    p = np.asarray(points, dtype=float).reshape(-1, 3)
-    n = np.asarray(normals, dtype=float).reshape(-1, 3)
+    p = np.asarray(points, dtype=float)
+    n = np.asarray(normals, dtype=float)
+    if p.ndim != 2 or p.shape[1] != 3 or p.shape != n.shape or len(p) < 2:
+        raise SmarthandError(
+            f"`points` and `normals` must both have shape (m, 3) with m >= 2, got {p.shape} and {n.shape}"
+        )
+    length = np.linalg.norm(n, axis=1)
+    if not (np.all(np.isfinite(p)) and np.all(np.isfinite(n)) and np.all(length > 0)):
+        raise SmarthandError("`points` and `normals` must be finite, each normal nonzero")
+    friction = float(friction)
+    if not (np.isfinite(friction) and friction >= 0):
+        raise SmarthandError(f"`friction` must be finite and >= 0, got {friction!r}")
+    n = n / length[:, None]
     m = len(p)
     r = p - np.asarray(centre, dtype=float).reshape(3)
     # variables: lambda_i (m), beta+_ik and beta-_ik (4 m), s
@@ -95,16 +111,24 @@ def internal_forces(points: ArrayLike, normals: ArrayLike, centre: ArrayLike, fr
             for t in basis[i]:
                 columns.append(sign * np.concatenate([t, np.cross(r[i], t)]))
     A_eq = np.hstack([np.array(columns).T, np.zeros((6, 1))])
-    A_ub = np.zeros((2 * m, 5 * m + 1))
-    for i in range(m):
-        A_ub[i, i], A_ub[i, -1] = -1.0, 1.0  # s <= lambda_i
-        A_ub[m + i, i] = -friction  # sum |beta_i| <= mu lambda_i
-        for part in (m + 2 * i, m + 2 * i + 1, 3 * m + 2 * i, 3 * m + 2 * i + 1):
-            A_ub[m + i, part] = 1.0
-    cost = np.concatenate([np.zeros(m), np.full(4 * m, 1e-3), [-1.0]])
-    bounds = [(0.0, 1.0)] * m + [(0.0, None)] * (4 * m) + [(0.0, 1.0)]
-    sol = linprog(cost, A_ub=A_ub, b_ub=np.zeros(2 * m), A_eq=A_eq, b_eq=np.zeros(6), bounds=bounds, method="highs")
-    if sol.status != 0 or sol.x[-1] < 1e-9:
+
+    def most_even(mu: float):
+        A_ub = np.zeros((2 * m, 5 * m + 1))
+        for i in range(m):
+            A_ub[i, i], A_ub[i, -1] = -1.0, 1.0  # s <= lambda_i
+            A_ub[m + i, i] = -mu  # sum |beta_i| <= mu lambda_i
+            for part in (m + 2 * i, m + 2 * i + 1, 3 * m + 2 * i, 3 * m + 2 * i + 1):
+                A_ub[m + i, part] = 1.0
+        cost = np.concatenate([np.zeros(m), np.full(4 * m, 1e-3), [-1.0]])
+        bounds = [(0.0, 1.0)] * m + [(0.0, None)] * (4 * m) + [(0.0, 1.0)]
+        sol = linprog(cost, A_ub=A_ub, b_ub=np.zeros(2 * m), A_eq=A_eq, b_eq=np.zeros(6), bounds=bounds,
+                      method="highs")  # fmt: skip
+        return sol if sol.status == 0 and sol.x[-1] >= 1e-9 else None
+
+    sol = most_even(0.0)  # the normals alone, if they balance evenly enough
+    if sol is None or sol.x[-1] < _EVEN_ENOUGH:
+        sol = most_even(friction) or sol
+    if sol is None:
         raise SmarthandError(
             f"the {m} contacts cannot balance within friction {friction:g}: no contact forces pushing into the "
             "object have zero net wrench"

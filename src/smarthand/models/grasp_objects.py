@@ -67,6 +67,6 @@ def grasp_object(hand: str, grasp: str) -> GraspObject:
     if grasp not in known:
         raise SmarthandError(
             f"hand {hand!r} has no default object for a {grasp} (it has for {sorted(known) or 'no grasp'}): "
-            "give the object (its shape, size and position)"
+            "pass one to simulate_grasp (obj=GraspObject(...): shape, size, pose)"
         )
     return known[grasp]

@@ -222,7 +222,10 @@ class GraspObject:
         set_(self, "position", pos)
         if not isinstance(self.name, str) or not self.name:
             raise SmarthandError(f"`name` must be a non-empty string, got {self.name!r}")
-        rpy = tuple(float(v) for v in self.rpy)
+        try:
+            rpy = tuple(float(v) for v in self.rpy)
+        except (TypeError, ValueError):
+            rpy = ()
         if len(rpy) != 3 or not all(math.isfinite(v) for v in rpy):
             raise SmarthandError(f"`rpy` must be 3 finite angles [rad], got {self.rpy!r}")
         set_(self, "rpy", rpy)
@@ -270,7 +273,10 @@ class GraspObject:
         p = np.asarray(point, dtype=float)
         h = 1e-7  # central differences: the distance is piecewise linear or spherical, exact to ~1e-9
         g = np.array([self.signed_distance(p + h * e) - self.signed_distance(p - h * e) for e in np.eye(3)])
-        return g / np.linalg.norm(g)
+        norm = float(np.linalg.norm(g))
+        if not norm > 0:
+            raise SmarthandError(f"`point` {p.tolist()} has no nearest surface direction (the object's centre)")
+        return g / norm
 
     @property
     def half_extents(self) -> tuple[float, float, float]:

@@ -272,9 +272,10 @@ def _grasp_animation(page: _Page, output: OutputDirectory, frames: int) -> tuple
     centre = (series.object_position[idx] @ R)[:, :2]
     net = (series.net_force[idx] @ R)[:, :2]
     args = record.get("arguments") or {}
-    obj = record.get("object")
-    shape = obj["shape"] if obj else str(args.get("object") or "square")
-    size = float(obj["size_m"][0]) if obj else float(args.get("size") or sc.object_side)
+    obj = record.get("object") if isinstance(record.get("object"), dict) else {}
+    size = obj.get("size_m")
+    shape = str(obj.get("shape") or args.get("object") or "square")
+    size = float(size[0]) if isinstance(size, list) and size else float(args.get("size") or sc.object_side)
     obj = MovingShape("object", t, centre[:, None, :] + object_outline(shape, size)[None], color="#1f77b4", fill=True)
     # the normal forces press on the pads along the pinch axis (x), toward the object; drawn so that the largest
     # is as long as the object, and the net contact force so that the weight is

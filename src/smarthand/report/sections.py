@@ -172,7 +172,8 @@ def grasp_headline_html(record: Mapping[str, Any]) -> str:
     moved = record.get("max_displacement_m")
     mm = "n/a" if moved is None else f"{1e3 * float(moved):.3g}"
     slip = record.get("slip_m")
-    obj = _e((record.get("object") or {}).get("name") or args.get("object") or "object")
+    recorded = record.get("object") if isinstance(record.get("object"), dict) else {}
+    obj = _e(recorded.get("name") or args.get("object") or "object")
     verdict = "held" if held else "NOT held"
     items = [
         f'<li class="{"good" if held else "bad"}"><b>The {obj} is {verdict}</b>: it moved <b>{mm} mm</b> in the '
@@ -184,11 +185,16 @@ def grasp_headline_html(record: Mapping[str, Any]) -> str:
     margin = ""
     if isinstance(limit, (int, float)) and isinstance(weight, (int, float)) and weight > 0:
         margin = f" (margin {limit / weight:.3g}: {'enough' if limit >= weight else 'too little'} to hold it)"
-    fingers = len(record.get("switches") or {}) or 2
-    items.append(
-        f"<li>Grip set-point <b>{_num(grip)} N</b> per finger: the friction limit &mu; &middot; {fingers} &middot; F "
-        f"= {_num(limit)} N against the weight m g = {_num(weight)} N{margin}.</li>"
-    )
+    forces = record.get("grip_forces_N")
+    if isinstance(forces, dict) and forces:
+        each = ", ".join(f"{_e(f)} {_num(v)}" for f, v in forces.items())
+        grip_text = f"Grip set-points <b>{each} N</b>: the friction limit &mu; &middot; &Sigma; F<sub>i</sub>"
+    else:  # a record from before the per-finger set-points
+        fingers = len(record.get("switches") or {}) or 2
+        grip_text = (
+            f"Grip set-point <b>{_num(grip)} N</b> per finger: the friction limit &mu; &middot; {fingers} &middot; F"
+        )
+    items.append(f"<li>{grip_text} = {_num(limit)} N against the weight m g = {_num(weight)} N{margin}.</li>")
     balance = record.get("weight_balance")
     if balance is not None:
         ok = float(balance) <= 0.01
@@ -199,7 +205,10 @@ def grasp_headline_html(record: Mapping[str, Any]) -> str:
         )
     contacts = _contact_times(record)
     if contacts:
-        when = ", ".join(f"{_e(f)} at {_num(t)} s" if t is not None else f"{_e(f)} never" for f, t in contacts.items())
+        when = ", ".join(
+            f"{_e(f)} at {_num(t)} s" if t is not None else f"{_e(f)} never (a support, or no contact)"
+            for f, t in contacts.items()
+        )
         pen = record.get("peak_penetration_m")
         items.append(
             f"<li>Contact: {when}; deepest penetration {'n/a' if pen is None else f'{1e3 * float(pen):.3g}'} mm.</li>"
@@ -216,7 +225,7 @@ GRASP_METRICS = (
     ("max_displacement_m", "largest displacement after the support's removal [mm]", 1e3),
     ("slip_m", "fall along gravity after the removal [mm]", 1e3),
     ("weight_N", "weight m g [N]", 1.0),
-    ("grip_force_N", "grip-force set-point per finger [N]", 1.0),
+    ("grip_force_N", "grip-force set-point of the finger pressing hardest [N]", 1.0),
     ("friction_limit_N", "friction limit mu sum F [N]", 1.0),
     ("weight_balance", "net force balance |F_net + m g| / m g", 1.0),
     ("release_time_s", "support removed at [s]", 1.0),
@@ -275,12 +284,13 @@ def grasp_plant_html(record: Mapping[str, Any]) -> str:
     """
     args = record.get("arguments") or {}
     obj = record.get("object")
-    if obj:
+    if isinstance(obj, dict) and obj:
+        size = obj.get("size_m")
         rows = [
-            ["object", _e(f"{obj['name']} ({obj['shape']})")],
-            ["size [m]", _e(", ".join(_num(v) for v in obj["size_m"]))],
-            ["mass [kg]", _num(obj["mass_kg"])],
-            ["friction coefficient", _num(obj["friction"])],
+            ["object", _e(f"{obj.get('name', '?')} ({obj.get('shape', '?')})")],
+            ["size [m]", _e(", ".join(_num(v) for v in size) if isinstance(size, list) else "?")],
+            ["mass [kg]", _num(obj.get("mass_kg"))],
+            ["friction coefficient", _num(obj.get("friction"))],
         ]
     else:  # a record from before the object was recorded
         size = args.get("size")
