@@ -28,7 +28,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy.optimize import linprog
 
 from smarthand._validation import SmarthandError
 
@@ -88,6 +87,8 @@ def internal_forces(points: ArrayLike, normals: ArrayLike, centre: ArrayLike, fr
         If no contact forces with positive normal components balance within `friction` (e.g. every finger
         pushing one way).
     """
+    from scipy.optimize import linprog  # here: SciPy's optimize costs a command that plans nothing 0.3 s
+
     p = np.asarray(points, dtype=float)
     n = np.asarray(normals, dtype=float)
     if p.ndim != 2 or p.shape[1] != 3 or p.shape != n.shape or len(p) < 2:
