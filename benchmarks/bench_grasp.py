@@ -55,6 +55,14 @@ def run(quick: bool) -> list[Row]:
             plant.step()
 
     bare, _ = median_time(plant_only, repeats=repeats)
+    five = load_scenario(None, preset="five-finger")
+
+    def fresh_cylinder():  # the five-finger hand's power grasp: five fingers' controllers at every step
+        preparation._reference.cache_clear()
+        gains._riccati.cache_clear()
+        last["five"] = simulate_grasp(five, grasp="cylindrical", release_time=1.0, hold_time=1.0)
+
+    power, _ = median_time(fresh_cylinder, repeats=repeats)
     return [
         Row(
             "2 s pinch at 1 kHz, controller in the loop (MuJoCo RK4 1 ms), end to end from the scenario (planning, "
@@ -76,6 +84,17 @@ def run(quick: bool) -> list[Row]:
             baseline_name="MuJoCo alone, zero torques, on the model already built",
             baseline=bare,
             note=f"real-time factor {2.0 / wall:.3g}; held {result.held}, moved {1e3 * result.max_displacement:.3g} mm",
+        ),
+        Row(
+            "the five-finger hand's cylindrical grasp, 2 s at 1 kHz, five controllers in the loop, end to end from "
+            "the scenario (planning included)",
+            power,
+            "s",
+            "",
+            met=None,
+            baseline_name="MuJoCo alone, zero torques, the pinch's model",
+            baseline=bare,
+            note=f"real-time factor {2.0 / power:.3g}; held {last['five'].held}",
         ),
     ]
 

@@ -22,7 +22,7 @@ from smarthand.kinematics.spatial import fingertip_jacobian, jacobian_dot_times_
 from smarthand.models.finger import Finger
 from smarthand.models.spatial import SpatialFinger
 
-__all__ = ["joint_velocities", "joint_accelerations", "SingularConfigurationError"]
+__all__ = ["joint_velocities", "joint_accelerations", "joint_rates", "SingularConfigurationError"]
 
 #: Smallest admissible ratio of the singular values of J S; below it the
 #: configuration is treated as singular (a straight finger, the reach boundary).
@@ -34,6 +34,11 @@ class SingularConfigurationError(SmarthandError):
 
 
 def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str) -> NDArray[np.float64]:
+    return _cramer(_planar_inverse(finger, q, rhs, name), rhs)
+
+
+def _planar_inverse(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str) -> tuple:
+    """The entries ``(a, b, c, d)`` of :math:`J_\\theta` at `q` and its determinant, checked (and `rhs`'s shape)."""
     Jt = coupled_jacobian(finger, q)
     if rhs.shape != q.shape[:-1] + (2,):
         raise SmarthandError(f"`{name}` must have shape {q.shape[:-1] + (2,)} to match `q`, got {rhs.shape}")
@@ -57,8 +62,14 @@ def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], nam
             f"(singular-value ratio {ratio[bad]:.2e} < {MIN_CONDITION_RATIO:.0e}); "
             "the fingertip velocity does not determine the joint rates there"
         )
+    return a, b, c, d, det
+
+
+def _cramer(inverse: tuple, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:math:`J_\\theta^{-1}` rhs by Cramer's rule, from `_planar_inverse`'s entries and determinant."""
+    a, b, c, d, det = inverse
     r0, r1 = rhs[..., 0], rhs[..., 1]
-    return np.stack([d * r0 - b * r1, a * r1 - c * r0], axis=-1) / det[..., None]  # Cramer's rule
+    return np.stack([d * r0 - b * r1, a * r1 - c * r0], axis=-1) / det[..., None]
 
 
 def _solve_spatial(finger: SpatialFinger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str):
@@ -144,8 +155,48 @@ def joint_accelerations(
     dq = np.asarray(dq, dtype=float)
     spatial = isinstance(finger, SpatialFinger)
     dJq = jacobian_dot_times_rate(finger, q, dq) if spatial else (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
+    a = _checked_acceleration(a, dJq)
+    ddtheta = (_solve_spatial if spatial else _solve)(finger, q, a - dJq, "a")
+    return ddtheta @ finger.coupling_matrix.T
+
+
+def _checked_acceleration(a: ArrayLike, dJq: NDArray[np.float64]) -> NDArray[np.float64]:
     a = np.asarray(a, dtype=float)
     if a.shape != dJq.shape:
         raise SmarthandError(f"`a` must have shape {dJq.shape} to match `q`, got {a.shape}")
-    ddtheta = (_solve_spatial if spatial else _solve)(finger, q, a - dJq, "a")
-    return ddtheta @ finger.coupling_matrix.T
+    return a
+
+
+def joint_rates(
+    finger: Finger | SpatialFinger, q: ArrayLike, v: ArrayLike, a: ArrayLike
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Joint rates and accelerations that give fingertip velocity `v` and acceleration `a` (eqs. 14-15).
+
+    `joint_velocities` and then `joint_accelerations`, with the same results; for a planar finger the
+    Jacobian at `q` is built and checked once for both.
+
+    Parameters
+    ----------
+    finger : Finger or SpatialFinger
+        As for `joint_velocities`.
+    q : array_like, shape (..., n)
+        Joint angles [rad].
+    v, a : array_like, shape (..., d)
+        Fingertip velocity [m/s] and acceleration [m/s^2], ``d = 2`` (planar) or 3 (spatial).
+
+    Returns
+    -------
+    dq, ddq : ndarray, shape (..., n)
+        [rad/s], [rad/s^2].
+    """
+    if isinstance(finger, SpatialFinger):
+        dq = joint_velocities(finger, q, v)
+        return dq, joint_accelerations(finger, q, dq, a)
+    q = np.asarray(q, dtype=float)
+    v = np.asarray(v, dtype=float)
+    S = finger.coupling_matrix
+    inverse = _planar_inverse(finger, q, v, "v")
+    dq = _cramer(inverse, v) @ S.T
+    dJq = (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
+    a = _checked_acceleration(a, dJq)
+    return dq, _cramer(inverse, a - dJq) @ S.T

@@ -23,7 +23,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from smarthand._hermite import compiled_hermite
 from smarthand._validation import SmarthandError
-from smarthand.kinematics.differential import joint_accelerations, joint_velocities
+from smarthand.kinematics.differential import joint_rates
 from smarthand.kinematics.finger_ik import make_finger_ik_solver
 from smarthand.kinematics.ik.base import IKResult, IKSolver, concatenate_results
 from smarthand.models.finger import Finger
@@ -71,11 +71,15 @@ class JointReference:
     def __call__(self, t: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
         t = np.asarray(t, dtype=float)
         flat = t.ravel()
-        order = np.argsort(flat, kind="stable")
         out = np.empty((flat.size, 3, self.q_nodes.shape[1]))
-        compiled_hermite()(*self.node_values, np.ascontiguousarray(flat[order]), out)
-        res = np.empty_like(out)
-        res[order] = out
+        if np.all(flat[1:] >= flat[:-1]):  # already in order (a simulator's times): no sorting
+            compiled_hermite()(*self.node_values, np.ascontiguousarray(flat), out)
+            res = out
+        else:
+            order = np.argsort(flat, kind="stable")
+            compiled_hermite()(*self.node_values, np.ascontiguousarray(flat[order]), out)
+            res = np.empty_like(out)
+            res[order] = out
         shape = t.shape + (self.q_nodes.shape[1],)
         return res[:, 0].reshape(shape), res[:, 1].reshape(shape), res[:, 2].reshape(shape)
 
@@ -108,8 +112,7 @@ class JointReference:
         t = np.atleast_1d(np.asarray(t, dtype=float))
         p, v, a = self.path.evaluate(t)
         q = self.solver.solve(p, initial=self(t)[0]).q
-        dq = joint_velocities(self.finger, q, v)
-        return q, dq, joint_accelerations(self.finger, q, dq, a)
+        return (q, *joint_rates(self.finger, q, v, a))
 
 
 def joint_reference(
@@ -154,8 +157,7 @@ def joint_reference(
             f"t = {t[i]:.4g} s, p = {np.round(p[i], 6).tolist()} m"
         )
     q = r.q
-    dq = joint_velocities(finger, q, v)
-    ddq = joint_accelerations(finger, q, dq, a)
+    dq, ddq = joint_rates(finger, q, v, a)
     return JointReference(finger=finger, path=path, solver=solver, t_nodes=t, q_nodes=q, dq_nodes=dq, ddq_nodes=ddq)
 
 

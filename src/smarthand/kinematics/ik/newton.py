@@ -178,10 +178,22 @@ class NewtonIK:
         self.tolerance = tolerance
         self.grid = grid
         self.max_iterations = max_iterations
-        self._pinv = np.linalg.pinv(finger.coupling_matrix)
+        # the finger's constant arrays, built once (the path's solve uses each several times)
+        S = self._S = np.ascontiguousarray(finger.coupling_matrix, dtype=float)
+        self._pinv = np.linalg.pinv(S)
+        self._box = finger.independent_limits
+        self._lim = finger.limits_array
+        self._base = np.asarray(finger.base, dtype=float)
+        self._lengths = np.asarray(finger.lengths, dtype=float)
+        # joints that are their own independent coordinate (FK is 2 pi periodic in them), with their limits' centre
+        self._own = [
+            (i, self._lim[i].mean())
+            for i, row in enumerate(S)
+            if len(nz := np.flatnonzero(row)) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
+        ]
 
     def _starts(self) -> NDArray[np.float64]:
-        box = self.finger.independent_limits
+        box = self._box
         box = np.where(np.isfinite(box), box, np.sign(box) * np.pi)
         axes = [np.linspace(lo, hi, self.grid + 2)[1:-1] for lo, hi in box]
         return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
@@ -265,7 +277,10 @@ class NewtonIK:
         if len(targets) == 1 or found is None:
             return make_result(f, targets, q, self.name, self.tolerance)
         q[1:] = self._wrapped(targets[1:], self._continue(targets[1:], q0 @ self._pinv.T))
-        ok = self._ok(targets, q)
+        result = make_result(f, targets, q, self.name, self.tolerance)
+        if result.success:
+            return result
+        ok = result.reachable.copy()
         for i in np.flatnonzero(~ok):
             if i > 0 and ok[i - 1]:  # again from the previous node, as node-by-node continuation would
                 q[i] = self.solve(targets[i : i + 1], initial=q[i - 1 : i]).q[0]
@@ -274,13 +289,11 @@ class NewtonIK:
 
     def _continue(self, targets: NDArray[np.float64], theta0: NDArray[np.float64]) -> NDArray[np.float64]:
         """The compiled continuation from `theta0` along `targets`, shape (m, 2): the coordinates, shape (m, k)."""
-        f = self.finger
-        S = np.ascontiguousarray(f.coupling_matrix, dtype=float)
+        S = self._S
         theta = np.empty((len(targets), S.shape[1]))
         _kernels().newton_path(
-            np.asarray(f.base, dtype=float), np.asarray(f.lengths, dtype=float), S,
-            np.ascontiguousarray(theta0, dtype=float), np.ascontiguousarray(targets, dtype=float),
-            1.0 / f.reach, 1e-14, self.max_iterations, theta,
+            self._base, self._lengths, S, np.ascontiguousarray(theta0, dtype=float),
+            np.ascontiguousarray(targets, dtype=float), 1.0 / self.finger.reach, 1e-14, self.max_iterations, theta,
         )  # fmt: skip
         return theta
 
@@ -297,21 +310,17 @@ class NewtonIK:
         its true position error.
         """
         f = self.finger
-        S = f.coupling_matrix
-        lim = f.limits_array
+        S = self._S
         q = theta @ S.T
         shifted = np.zeros(len(q), dtype=bool)
-        for i, row in enumerate(S):
-            nz = np.flatnonzero(row)
-            own = len(nz) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
-            if own:
-                turns = np.round((q[:, i] - lim[i].mean()) / (2 * np.pi))
-                q[:, i] -= 2 * np.pi * turns
-                shifted |= turns != 0
+        for i, centre in self._own:
+            turns = np.round((q[:, i] - centre) / (2 * np.pi))
+            q[:, i] -= 2 * np.pi * turns
+            shifted |= turns != 0
         theta = q @ self._pinv.T
         if shifted.any():
             theta[shifted] = newton_solve(f, targets[shifted], theta[shifted], max_iterations=5)
-        box = f.independent_limits
+        box = self._box
         near = (theta >= box[:, 0] - LIMIT_SLACK) & (theta <= box[:, 1] + LIMIT_SLACK)
         clipped = near & ((theta < box[:, 0]) | (theta > box[:, 1]))
         theta = np.where(near, np.clip(theta, box[:, 0], box[:, 1]), theta)
