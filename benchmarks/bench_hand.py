@@ -708,7 +708,7 @@ def bench_hand(quick: bool) -> list[Row]:
         ),
         Row(
             f"{PRESET} hand, {joints} joints, LQR, 20 s, RK4 1 ms, end to end from a fresh scenario: five "
-            "separate simulate_compiled calls (each pays its own validation and gain schedule; the whole hand's "
+            "separate simulate_compiled calls (each pays its own validation and preparation; the whole hand's "
             "call is the batch above)",
             t_serial * 1e3,
             "ms",
