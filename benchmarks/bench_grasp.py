@@ -87,7 +87,7 @@ def run(quick: bool) -> list[Row]:
         ),
         Row(
             "the five-finger hand's cylindrical grasp, 2 s at 1 kHz, five controllers in the loop, end to end from "
-            "the scenario (planning included)",
+            "the scenario (planning, model, controllers; compiled code cached)",
             power,
             "s",
             "",

@@ -181,15 +181,17 @@ class GraspPlan:
         return self.grasp == "tip_pinch"
 
 
+def _link_samples(points: NDArray[np.float64], per_link: int) -> NDArray[np.float64]:
+    """Points along a chain's links (`hand_link_points`), `per_link` to a link, ends included."""
+    s = np.linspace(0.0, 1.0, per_link)[:, None]
+    return np.concatenate([a + s * (b - a) for a, b in zip(points[:-1], points[1:])])
+
+
 def _link_clash(hand: Hand, name: str, q, obj: GraspObject, radius: float, spare: float) -> bool:
     """Whether a link of finger `name` at `q`, as capsules of `radius`, enters `obj`, leaving out the last `spare`
     metres before the fingertip (the pad's own contact)."""
     points = hand_link_points(hand, name, q)
-    samples = []
-    for a, b in zip(points[:-1], points[1:]):
-        s = np.linspace(0.0, 1.0, 41)[:, None]
-        samples.append(a + s * (b - a))
-    pts = np.concatenate(samples)
+    pts = _link_samples(points, 41)
     keep = np.linalg.norm(pts - points[-1], axis=1) > spare
     return bool(np.any(obj.signed_distance(pts[keep]) < radius))
 
@@ -333,7 +335,7 @@ def _where(obj: GraspObject) -> str:
 
 
 def _close_onto(hand, obj, grasp, name, guess, pad_radius, clearance, press, link_radius):
-    """One finger closed onto the surface: (name, contact, normal, pre, target, q_pre, q_target)."""
+    """One finger closed onto the surface: (name, contact, normal, pre, target, q_pre, q_target, reach)."""
     chain, mount = hand.finger(name), hand.mount(name)
     to_hand, _ = _frames(hand, name)
     q_target = surface_posture(chain, mount, obj, pad_radius - press, guess)
@@ -366,17 +368,22 @@ def _close_onto(hand, obj, grasp, name, guess, pad_radius, clearance, press, lin
     return name, target + (pad_radius - press) * n, n, pre, target, q_pre, q_target, reach
 
 
+def _balance(grasp, obj, points, normals, margin) -> NDArray[np.float64]:
+    """The normal-force shares of contacts on `obj` (`internal_forces`), or a one-line refusal naming the grasp."""
+    try:
+        return internal_forces(points, normals, obj.position, margin * obj.friction).shares
+    except SmarthandError as exc:
+        raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
+
+
 def _plan_closing(hand, obj, grasp, fingers, guesses, pad_radius, clearance, press, link_radius, margin) -> GraspPlan:
     """Close each finger onto the surface; the forces' shares from the balance (module docstring)."""
     found = [
         _close_onto(hand, obj, grasp, name, guesses[name], pad_radius, clearance, press, link_radius)
         for name in fingers
     ]
-    try:
-        shares = internal_forces([f[1] for f in found], [f[2] for f in found], obj.position, margin * obj.friction)
-    except SmarthandError as exc:
-        raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
-    parts = tuple(_part(hand, *f[:7], share=share, reach=f[7]) for f, share in zip(found, shares.shares))
+    shares = _balance(grasp, obj, [f[1] for f in found], [f[2] for f in found], margin)
+    parts = tuple(_part(hand, *f[:7], share=share, reach=f[7]) for f, share in zip(found, shares))
     return GraspPlan(grasp, obj, parts, 0.0)
 
 
@@ -387,9 +394,7 @@ def _plan_lateral(hand, obj, fingers, guesses, pad_radius, clearance, press, lin
     radius = 1e-3 if link_radius is None else link_radius
     q = guesses[support]
     points = hand_link_points(hand, support, q)
-    samples = np.concatenate(
-        [a + np.linspace(0.0, 1.0, 81)[:, None] * (b - a) for a, b in zip(points[:-1], points[1:])]
-    )
+    samples = _link_samples(points, 81)
     depth = obj.signed_distance(samples) - radius
     k = int(np.argmin(depth))
     touching = np.flatnonzero(depth <= depth[k] + 1e-4)  # where the side lies along the object: its middle
@@ -416,10 +421,7 @@ def _plan_lateral(hand, obj, fingers, guesses, pad_radius, clearance, press, lin
     found.append((support, contact, n_side, points[-1], points[-1], q, q, 1.0))
     # the side touches along a segment (a capsule on a face): its two ends carry the support's forces
     ends = samples[[touching[0], touching[-1]]] + (depth[[touching[0], touching[-1]]] + radius)[:, None] * n_side
-    try:
-        internal_forces([found[0][1], *ends], [found[0][2], n_side, n_side], obj.position, margin * obj.friction)
-    except SmarthandError as exc:
-        raise SmarthandError(f"the {grasp} of {_where(obj)} cannot hold: {exc}") from None
+    _balance(grasp, obj, [found[0][1], *ends], [found[0][2], n_side, n_side], margin)
     parts = (_part(hand, *found[0][:7], reach=found[0][7]), _part(hand, *found[1][:7], regulated=False))
     return GraspPlan(grasp, obj, parts, 0.0)
 

@@ -292,6 +292,9 @@ def grasp_plant_html(record: Mapping[str, Any]) -> str:
             ["mass [kg]", _num(obj.get("mass_kg"))],
             ["friction coefficient", _num(obj.get("friction"))],
         ]
+        position = obj.get("position_m")
+        if isinstance(position, list):
+            rows.append(["position in the hand frame [m]", _e(", ".join(_num(v) for v in position))])
     else:  # a record from before the object was recorded
         size = args.get("size")
         side = ((record.get("scenario") or {}).get("figures") or {}).get("object_side")
@@ -313,7 +316,7 @@ def grasp_plant_html(record: Mapping[str, Any]) -> str:
         ["phases", _e(", ".join(record.get("phases") or []))],
     ]
     parts = [
-        "<h3>The grasp</h3><p>The object starts on a support (a weld) at the scenario's square; the fingers "
+        "<h3>The grasp</h3><p>The object starts on a support (a weld) at its position; the fingers "
         "approach it, switch to the contact law on the measured normal force, and hold it after the support is "
         "removed. The scenario's horizon below is that of the paper's motion; the grasp ran for the simulated "
         "time here.</p>" + _table(["", "value"], rows)
