@@ -188,7 +188,7 @@ def _candidates(value):
         if value == 0.0:
             return [1e-6, -1e-6]
         return [value * (1 + 1e-6), value * (1 - 1e-6)]
-    return [c for c in ("gbell", "polar", "ga", "newton", "none", "pd") if c != value]
+    return [c for c in ("gbell", "polar", "ga", "newton", "none", "pd", "Euler", "pyramidal") if c != value]
 
 
 BASE = _base_mapping()

@@ -456,6 +456,12 @@ def test_extreme_but_well_typed_values_do_not_crash(tmp_path, case):
 
 #: Leaves that must be > 0 and >= 0 (fnmatch patterns on the dotted key path).
 POSITIVE = [
+    "mujoco.timestep",
+    "mujoco.impratio",
+    "mujoco.pad_radius",
+    "mujoco.link_radius",
+    "mujoco.friction",
+    "mujoco.torsional_friction",
     "simulation.dt_out",
     "simulation.rtol",
     "simulation.atol",
@@ -473,6 +479,8 @@ POSITIVE = [
     "controllers.pid_ga.k?[[]*[]]",
 ]
 NONNEGATIVE = [
+    "mujoco.margin",
+    "mujoco.noslip_iterations",
     "simulation.gravity",
     "controllers.pid.k?",
     "controllers.pd.k?",

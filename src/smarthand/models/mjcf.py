@@ -40,7 +40,8 @@ A hand becomes, in MuJoCo's world (z up, gravity :math:`(0, 0, -g)`)::
   rather than a table: nothing the fingers could touch, and removal is one flag, at an exact time.
 * **Settings** (`MujocoSettings`): the step and integrator (1 ms, RK4), the friction cone (elliptic), ``impratio``
   (10) and ``noslip_iterations`` (20) that stop an object creeping out of a pinch, contact ``margin`` 0 (a margin
-  holds the pads millimetres from the object). Each is a documented default with a test.
+  holds the pads millimetres from the object). Each is a documented default with a test, and a scenario option:
+  the ``[mujoco]`` table, `Scenario.mujoco`.
 """
 
 from __future__ import annotations
@@ -59,6 +60,7 @@ from smarthand.models.spatial import Hand, SpatialFinger, rpy_matrix
 from smarthand.models.urdf import mimic_joints
 
 __all__ = [
+    "CONES",
     "COUPLING_MODES",
     "INTEGRATORS",
     "OBJECT_SHAPES",
@@ -75,8 +77,8 @@ OBJECT_SHAPES = ("box", "cylinder", "sphere")
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 #: How a coupling is written: as equality constraints, or left to the joints' own motors.
 COUPLING_MODES = ("equality", "actuated")
-#: Friction cones MuJoCo offers.
-_CONES = ("elliptic", "pyramidal")
+#: Friction cones MuJoCo offers (MJCF ``<option cone>``).
+CONES = ("elliptic", "pyramidal")
 
 
 def _floats(values: Sequence[float]) -> str:
@@ -161,7 +163,7 @@ class MujocoSettings:
         for name in ("timestep", "impratio", "pad_radius", "link_radius", "friction", "torsional_friction"):
             set_(self, name, _positive(getattr(self, name), name))
         _choice(self.integrator, "integrator", INTEGRATORS)
-        _choice(self.cone, "cone", _CONES)
+        _choice(self.cone, "cone", CONES)
         if not (isinstance(self.noslip_iterations, int) and self.noslip_iterations >= 0):
             raise SmarthandError(f"`noslip_iterations` must be an int >= 0, got {self.noslip_iterations!r}")
         margin = float(self.margin)

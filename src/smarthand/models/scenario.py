@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -22,6 +22,9 @@ from smarthand.models._frozen import FrozenMap, array_key, freeze, read_only_arr
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
 from smarthand.models.spatial import Hand, SpatialFinger
+
+if TYPE_CHECKING:  # mjcf builds on the scenario
+    from smarthand.models.mjcf import MujocoSettings
 
 __all__ = [
     "ScenarioError",
@@ -233,6 +236,9 @@ class Scenario:
         Centre of that object [m].
     conditions : Conditions
         Model error, sensor noise, actuator limits, disturbance and sampled-data control.
+    mujoco : MujocoSettings
+        The contact plant's options (``[mujoco]``; `smarthand.models.mjcf.MujocoSettings`), read by
+        `smarthand.simulation.contact`.
     raw : dict
         The full merged mapping the scenario was built from, as read (recorded in outputs, hence a plain
         dict). It takes no part in ``==`` and `hash`: everything in it that a run reads is in the fields
@@ -275,6 +281,7 @@ class Scenario:
     object_side: float
     object_center: tuple[float, float]
     conditions: Conditions
+    mujoco: MujocoSettings
     raw: dict[str, Any] = field(compare=False)
     tuned_pid: Mapping[str, PIDGains] = FrozenMap()
     hand: Hand | None = None

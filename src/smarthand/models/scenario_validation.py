@@ -37,6 +37,7 @@ from smarthand.models.conditions import (
     plant_finger,
 )
 from smarthand.models.finger import Finger
+from smarthand.models.mjcf import CONES, INTEGRATORS, MujocoSettings
 from smarthand.models.scenario import (
     FingerSetup,
     JointGains,
@@ -484,6 +485,25 @@ def _conditions(ck: _Checker, raw: dict[str, Any]) -> Conditions:
         return Conditions()
 
 
+def _mujoco(ck: _Checker, raw: dict[str, Any]) -> MujocoSettings:
+    """The ``[mujoco]`` table (`MujocoSettings`), each key checked on its own so that every bad key is reported."""
+    where = "mujoco."
+    values: dict[str, Any] = {
+        name: ck.number(raw[name], where + name, positive=True)
+        for name in ("timestep", "impratio", "pad_radius", "link_radius", "friction", "torsional_friction")
+    }
+    values["margin"] = ck.number(raw["margin"], where + "margin", nonnegative=True)
+    values["noslip_iterations"] = ck.integer(raw["noslip_iterations"], where + "noslip_iterations", minimum=0)
+    values["integrator"] = ck.string(raw["integrator"], where + "integrator", INTEGRATORS)
+    values["cone"] = ck.string(raw["cone"], where + "cone", CONES)
+    for name, n in (("coupling_solref", 2), ("coupling_solimp", 3), ("contact_solref", 2)):
+        values[name] = ck.vector(raw[name], where + name, n)
+    try:
+        return MujocoSettings(**values)
+    except SmarthandError:  # a bad value above, already reported
+        return MujocoSettings()
+
+
 def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) -> Scenario:
     """Build a validated `Scenario` from a mapping merged over the default.
 
@@ -539,6 +559,7 @@ def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) 
     pid_torque = _joint_gains(ck, ctl["pid_torque"], sizes)
     pid_ga = _pid_tuning(ck, ctl["pid_ga"])
     conditions = _conditions(ck, raw["conditions"])
+    mujoco = _mujoco(ck, raw["mujoco"])
     delay = conditions.control.delay
     if math.isfinite(t0) and math.isfinite(tf) and tf > t0 and delay >= tf - t0:
         ck.fail(
@@ -586,6 +607,7 @@ def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) 
         object_side=side,
         object_center=center,
         conditions=conditions,
+        mujoco=mujoco,
         raw=raw,
         hand=None if hand is None else dataclasses.replace(hand.hand, g=gravity),  # one gravity: simulation.gravity
     )

@@ -177,7 +177,8 @@ def simulate_grasp(
     grip : GripParameters, optional
         The contact law and switching; default 1 N.
     settings : MujocoSettings, optional
-        MuJoCo's settings (1 ms RK4, elliptic cone, impratio 10, noslip 20, margin 0).
+        MuJoCo's settings; default the scenario's (``[mujoco]``, `Scenario.mujoco`: 1 ms RK4, elliptic cone,
+        impratio 10, noslip 20, margin 0 by default).
     approach_time, release_time, hold_time : float
         The approach's duration, the support's removal, the hold after it [s] (``release_time >= approach_time``).
     link_collisions : bool, optional
@@ -210,7 +211,7 @@ def simulate_grasp(
     if release_time < approach_time:
         raise SmarthandError(f"`release_time` must be >= `approach_time` {approach_time} s, got {release_time} s")
     grip = GripParameters() if grip is None else grip
-    settings = MujocoSettings() if settings is None else settings
+    settings = scenario.mujoco if settings is None else settings
     hand = scenario_hand(scenario)
     fingers = grasp_fingers(hand, grasp) if fingers is None else tuple(fingers)
     if obj is None:

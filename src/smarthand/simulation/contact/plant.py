@@ -61,6 +61,7 @@ class MujocoPlant:
     objects : sequence of GraspObject, optional
         Free bodies, each on its support (a weld) until `release`.
     settings : MujocoSettings, optional
+        Default the scenario's (``[mujoco]``, `Scenario.mujoco`).
     limits : bool
         Joint limits in the model (default True).
     coupling : {"equality", "actuated"}
@@ -103,7 +104,7 @@ class MujocoPlant:
             full.name, tuple(full.fingers[i] for i in pick), tuple(full.mounts[i] for i in pick), full.palm,
             full.orientation, full.g,
         )  # fmt: skip
-        self.settings = MujocoSettings() if settings is None else settings
+        self.settings = scenario.mujoco if settings is None else settings
         self.objects = tuple(objects)
         self.xml = hand_to_mjcf(
             self.hand, objects=self.objects, settings=self.settings, limits=limits, coupling=coupling,
@@ -271,7 +272,7 @@ def simulate_mujoco(
     controller_name : str
         A key of `smarthand.control.CONTROLLERS`.
     settings : MujocoSettings, optional
-        The step (default 1 ms) and integrator (RK4) above all.
+        The step (default 1 ms) and integrator (RK4) above all; default the scenario's (``[mujoco]``).
     dt_out : float, optional
         Output sampling [s], a multiple of the step; default ``scenario.dt_out``.
     limits : bool
