@@ -1,9 +1,10 @@
-"""The scenario's ``[mujoco]`` table: the contact plant's options as scenario options, each with its tested default.
+"""The scenario's ``[mujoco]`` table and grasped square: the contact plant's options as scenario options.
 
 * The defaults are `MujocoSettings()`'s on every preset (the values each default's docstring argues for).
 * An override in a scenario mapping reaches the compiled MuJoCo model (``opt.timestep``, ``opt.impratio``,
   ``opt.noslip_iterations``, the cone), and the scenario differs from the default by value.
 * Bad values and unknown keys are refused, each problem a line naming ``mujoco.<key>``.
+* The square's mass and friction (``figures.object_mass``, ``object_friction``) are the grasp's default object's.
 """
 
 from __future__ import annotations
@@ -48,3 +49,14 @@ def test_bad_mujoco_options_are_refused_by_key(table, lines):
         scenario_from_mapping({"mujoco": table})
     text = str(info.value)
     assert all(line in text for line in lines), text
+
+
+def test_the_square_grasped_is_the_scenarios():
+    from smarthand.simulation.contact.grasp import default_grasp_object
+
+    plain = default_grasp_object(load_scenario(None))
+    assert (plain.mass, plain.friction, plain.size) == (0.01, 1.0, (0.01, 0.01, 0.01))
+    heavy = default_grasp_object(scenario_from_mapping({"figures": {"object_mass": 0.05, "object_friction": 0.4}}))
+    assert (heavy.mass, heavy.friction) == (0.05, 0.4)
+    with pytest.raises(ScenarioError, match=r"figures\.object_mass: must be > 0, got 0"):
+        scenario_from_mapping({"figures": {"object_mass": 0}})

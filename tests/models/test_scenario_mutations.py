@@ -469,6 +469,8 @@ POSITIVE = [
     "fingers.*.masses[[]*[]]",
     "fingers.*.inertias[[]*[]]",
     "figures.object_side",
+    "figures.object_mass",
+    "figures.object_friction",
     "ik.anfis.n_train",
     "ik.anfis.epochs",
     "ik.anfis.n_mfs[[]*[]]",

@@ -306,7 +306,7 @@ class GraspObject:
         return (0.4 * m * r * r,) * 3
 
 
-def square_object(scenario: Scenario, *, mass: float = 0.01, friction: float = 1.0) -> GraspObject:
+def square_object(scenario: Scenario, *, mass: float | None = None, friction: float | None = None) -> GraspObject:
     """The paper's object of figure 4: the scenario's square (``object_side``, ``object_center``) as a cube.
 
     Parameters
@@ -314,10 +314,10 @@ def square_object(scenario: Scenario, *, mass: float = 0.01, friction: float = 1
     scenario : Scenario
         Its ``object_side`` [m] is the cube's edge, ``object_center`` (x, y) [m] the centre in the fingers'
         plane (z = 0).
-    mass : float
-        [kg], default 10 g.
-    friction : float
-        Sliding friction coefficient, default 1.
+    mass : float, optional
+        [kg]; default the scenario's ``figures.object_mass`` (10 g).
+    friction : float, optional
+        Sliding friction coefficient; default the scenario's ``figures.object_friction`` (1).
 
     Returns
     -------
@@ -325,6 +325,8 @@ def square_object(scenario: Scenario, *, mass: float = 0.01, friction: float = 1
     """
     side = float(scenario.object_side)
     x, y = (float(v) for v in scenario.object_center)
+    mass = scenario.object_mass if mass is None else mass
+    friction = scenario.object_friction if friction is None else friction
     return GraspObject("box", (side, side, side), mass, friction, (x, y, 0.0), name="square")
 
 

@@ -234,6 +234,10 @@ class Scenario:
         Side of the square object of figure 4 [m].
     object_center : tuple of float, shape (2,)
         Centre of that object [m].
+    object_mass : float
+        That object's mass when grasped as a cube (`smarthand.simulation.contact`) [kg].
+    object_friction : float
+        Its sliding friction coefficient.
     conditions : Conditions
         Model error, sensor noise, actuator limits, disturbance and sampled-data control.
     mujoco : MujocoSettings
@@ -280,6 +284,8 @@ class Scenario:
     ik_options: Mapping[str, Mapping[str, Any]]
     object_side: float
     object_center: tuple[float, float]
+    object_mass: float
+    object_friction: float
     conditions: Conditions
     mujoco: MujocoSettings
     raw: dict[str, Any] = field(compare=False)

@@ -580,6 +580,8 @@ def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) 
         )
     figs = raw["figures"]
     side = ck.number(figs["object_side"], "figures.object_side", positive=True)
+    object_mass = ck.number(figs["object_mass"], "figures.object_mass", positive=True)
+    object_friction = ck.number(figs["object_friction"], "figures.object_friction", positive=True)
     center = ck.vector(figs["object_center"], "figures.object_center", 2)
 
     if ck.errors:
@@ -605,6 +607,8 @@ def scenario_from_dict(data: dict[str, Any], *, hand: HandPreset | None = None) 
         hybrid_ik=hybrid_ik,
         ik_options=ik_options,
         object_side=side,
+        object_mass=object_mass,
+        object_friction=object_friction,
         object_center=center,
         conditions=conditions,
         mujoco=mujoco,

@@ -82,7 +82,8 @@ def default_object_position(scenario: Scenario, fingers: Sequence[str] = ("thumb
 def default_grasp_object(scenario: Scenario, grasp: str = "tip_pinch", fingers: Sequence[str] = ("thumb", "index")):
     """The object a grasp takes by default.
 
-    A tip pinch: the scenario's square as a cube (10 g, friction 1) at `default_object_position`. The other grasps:
+    A tip pinch: the scenario's square as a cube (``figures.object_side``, ``object_mass``, ``object_friction``:
+    10 mm, 10 g, friction 1 by default) at `default_object_position`. The other grasps:
     the hand preset's object for the grasp (`smarthand.models.grasp_objects.grasp_object`).
 
     Parameters
@@ -106,7 +107,10 @@ def default_grasp_object(scenario: Scenario, grasp: str = "tip_pinch", fingers: 
     grasp_fingers(hand, grasp)  # the grasp type and the hand's fingers first
     if grasp == "tip_pinch":
         side = float(scenario.object_side)
-        return GraspObject("box", (side,) * 3, 0.01, 1.0, default_object_position(scenario, fingers), name="square")
+        mass, friction = scenario.object_mass, scenario.object_friction
+        return GraspObject(
+            "box", (side,) * 3, mass, friction, default_object_position(scenario, fingers), name="square"
+        )
     return grasp_object(hand.name, grasp)
 
 
@@ -166,7 +170,7 @@ def simulate_grasp(
     scenario : Scenario
         Its hand (`smarthand.models.hand_presets.scenario_hand`) and its controllers' gains.
     obj : GraspObject, optional
-        Default: for a tip pinch the scenario's square as a cube (10 g, friction 1) at `default_object_position`;
+        Default: for a tip pinch the scenario's square as a cube (`default_grasp_object`);
         for the other grasps the hand preset's object for the grasp (`smarthand.models.grasp_objects`).
     fingers : tuple of str, optional
         The grasping fingers; default the grasp type's (`smarthand.kinematics.grasp.grasp_fingers`).
