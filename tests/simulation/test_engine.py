@@ -189,6 +189,16 @@ def test_divergence_is_reported_not_silent(short_paper, refs):
 
     with pytest.raises(SimulationDivergedError, match=r"at t = 0\.5005 s: tau_1 = nan N m is non-finite"):
         simulate_compiled(short_paper, "thumb", "lqr", reference=poisoned)
+    # the exactly linearized loop (LQR, plant = model) checks the torque's magnitude where it records it,
+    # at the output samples: a desired acceleration 1e6 rad/s^2 too large from t > 0.5005 s stops it at the next sample
+    def kicked(t):
+        q, dq, ddq = refs["thumb"](t)
+        return q, dq, np.where(np.asarray(t)[..., None] > 0.5005, ddq + 1e6, ddq)
+
+    with pytest.raises(SimulationDivergedError, match=r"at t = 0\.51 s: tau_\d = .* is above 1 N m"):
+        simulate_compiled(short_paper, "thumb", "lqr", reference=kicked, max_torque=1.0)
+    with pytest.raises(SimulationDivergedError, match=r"at t = 0\.501 s: tau_\d = .* is above 1 N m"):
+        simulate_compiled(short_paper, "thumb", "lqr", reference=kicked, max_torque=1.0, dt_out=1e-3)
     # peak torques of joint 1: 0.044 N m under PID, 0.029 N m under LQR
     runs = [BatchRun(short_paper, "thumb", "pid"), BatchRun(short_paper, "thumb", "lqr")]
     res = simulate_batch(runs, max_torque=0.035)

@@ -29,9 +29,9 @@ stage times is built. ``R``, shape (3, n), holds the stage's :math:`q_d, \dot q_
 ``Kt``, shape (1, n 2n), its gain, row-major (n, 2n).
 In the ideal kernel, when the plant is the controller's model (``same``) and the torque is feedback
 linearized, :math:`\ddot q = M^{-1}(M(\ddot q_d - u) + N - N) = \ddot q_d - u` exactly: the loop
-integrates that, and evaluates M and N once per step (at its first stage) for the torque, its
-``max_torque`` check and the output samples; a non-finite command is reported at its own stage as the
-torque it makes. Any other plant is integrated through its own dynamics at every stage.
+integrates that, and evaluates M and N only where the torque is recorded (the first stage of each
+output step) for the torque and its ``max_torque`` check; a non-finite command is reported at its own
+stage as the torque it makes. Any other plant is integrated through its own dynamics at every stage.
 With ``feedback_linearized`` off (``cond[Cond.FEEDBACK_LINEARIZED] = 0``) the torque is the outer loop's
 output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
 realistic conditions (see `run`): sampled-data control with a delay, sensor
@@ -301,6 +301,7 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
     for k in range(steps + 1):
         h = ts[k + 1] - ts[k] if k < steps else 0.0
         tol = 1e-9 * max(h, ts[1] - ts[0])
+        record = o < out_steps.shape[0] and out_steps[o] == k  # stage 0 of this step is an output sample
         for st in range(4):
             if st == 0:
                 t = ts[k]
@@ -362,10 +363,10 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
                 mass_matrix_and_bias(q, dq, pp, Mp, Np)
                 for j in range(n):
                     S[2, j] = S[9, j]
-            elif exact and st > 0:
+            elif exact and not (st == 0 and record):
                 # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque, and its
-                # check against max_torque, at every step's first stage (so at every output sample); here only
-                # if the command is not finite, to report the torque that it makes
+                # check against max_torque, where it is recorded (the output samples); here only if the
+                # command is not finite, to report the torque that it makes
                 outer_law(q, dq, S[0], nz, R, Kt, ki, fl, S[1])
                 for j in range(n):
                     if not np.isfinite(S[1, j]):
@@ -401,7 +402,7 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
             for j in range(nz):  # the integral's rate: the sampled error, or the error at this stage
                 kk[st, 2 * n + j] = S[10, j] if sampled else R[0, j] - q[j]
             if st == 0:
-                if o < out_steps.shape[0] and out_steps[o] == k:
+                if record:
                     for j in range(n):
                         q_out[o, j] = y[j]
                         dq_out[o, j] = y[n + j]

@@ -427,8 +427,8 @@ def simulate_compiled(
     max_torque : float
         A commanded torque of larger magnitude [N m] is treated as divergence: checked at every RK4 stage,
         and, when the plant is the controller's model (no conditions, feedback linearization: the loop is
-        then integrated as exactly linearized, see `kernels.py`), at every step's start (a non-finite
-        torque still at every stage).
+        then integrated as exactly linearized, see `kernels.py`), where the torque is recorded: at every
+        output sample (``dt_out``; a non-finite torque still at every stage).
     conditions : Conditions, optional
         Realistic conditions (`smarthand.models.conditions`); default the scenario's. With
         sampled-data control the step is shortened to divide the control period; samples and
