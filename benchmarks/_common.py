@@ -48,6 +48,21 @@ def fmt(v: float) -> str:
     return f"{v:.3g}"
 
 
+def forget_preparation() -> None:
+    """Forget every memo of a run's preparation, so that the next call pays for all of it, as on a new scenario.
+
+    The references, the Riccati solutions, the linearized loops (the step check) and the step grids; what
+    stays is what no scenario owns: the compiled code, loaded once per process.
+    """
+    from smarthand.control import gains
+    from smarthand.simulation import grid, preparation
+
+    preparation._reference.cache_clear()
+    gains._riccati.cache_clear()
+    preparation._memo_loop.cache_clear()
+    grid.step_grid.cache_clear()
+
+
 def median_time(fn: Callable[[], object], *, repeats: int, warmup: int = 1) -> tuple[float, list[float]]:
     """Median wall time [s] of `repeats` calls of `fn` after `warmup` untimed calls, and all the times."""
     for _ in range(warmup):

@@ -18,15 +18,13 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from _common import Row, median_time, standalone  # noqa: E402
+from _common import Row, forget_preparation, median_time, standalone  # noqa: E402
 
 
 def run(quick: bool) -> list[Row]:
     """The rows: the pinch's wall time, against MuJoCo alone."""
-    from smarthand.control import gains
     from smarthand.models import load_scenario
     from smarthand.models.mjcf import square_object
-    from smarthand.simulation import preparation
     from smarthand.simulation.contact import MujocoPlant, simulate_grasp
 
     scenario = load_scenario(None, preset="paper")
@@ -37,11 +35,10 @@ def run(quick: bool) -> list[Row]:
         last["run"] = simulate_grasp(scenario, release_time=1.0, hold_time=1.0)
 
     def fresh_pinch():
-        # end to end from the scenario: the memo of references and Riccati solutions emptied first (as
-        # bench_user.py does), so each repeat plans, builds the model and designs the controllers itself (the
-        # approach law's finite-time LQR solves its Riccati equation by DOP853, as the SciPy route's controller)
-        preparation._reference.cache_clear()
-        gains._riccati.cache_clear()
+        # end to end from the scenario: every memo of the preparation emptied first (`forget_preparation`),
+        # so each repeat plans, builds the model and designs the controllers itself (the approach law's
+        # finite-time LQR solves its Riccati equation by DOP853, as the SciPy route's controller)
+        forget_preparation()
         pinch()
 
     fresh, _ = median_time(fresh_pinch, repeats=repeats)
@@ -58,8 +55,7 @@ def run(quick: bool) -> list[Row]:
     five = load_scenario(None, preset="five-finger")
 
     def fresh_cylinder():  # the five-finger hand's power grasp: five fingers' controllers at every step
-        preparation._reference.cache_clear()
-        gains._riccati.cache_clear()
+        forget_preparation()
         last["five"] = simulate_grasp(five, grasp="cylindrical", release_time=1.0, hold_time=1.0)
 
     power, _ = median_time(fresh_cylinder, repeats=repeats)

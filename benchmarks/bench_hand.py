@@ -60,12 +60,12 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
-from _common import Row, fmt, machine, markdown_table, median_time, steal_fraction  # noqa: E402
+from _common import Row, fmt, forget_preparation, machine, markdown_table, median_time, steal_fraction  # noqa: E402
 
-from smarthand.control import gains, lqr_riccati  # noqa: E402
+from smarthand.control import lqr_riccati  # noqa: E402
 from smarthand.models import load_scenario  # noqa: E402
 from smarthand.models.urdf import finger_to_urdf  # noqa: E402
-from smarthand.simulation import preparation, scenario_reference  # noqa: E402
+from smarthand.simulation import scenario_reference  # noqa: E402
 from smarthand.simulation.compiled import BatchRun, simulate_batch, simulate_compiled  # noqa: E402
 
 PRESET = "anatomical"
@@ -77,10 +77,7 @@ SOURCE = HERE / "pinocchio_dynamics.cpp"
 AGREEMENT = 1e-10  # relative: smarthand's M, b against the C++ program's
 
 
-def _fresh() -> None:
-    """Forget every memoised reference and Riccati solution: the next call pays for them (as bench_user.py)."""
-    preparation._reference.cache_clear()
-    gains._riccati.cache_clear()
+_fresh = forget_preparation
 
 
 def _relative(a, b) -> float:

@@ -37,13 +37,13 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import Row, median_time, standalone  # noqa: E402
+from _common import Row, forget_preparation, median_time, standalone  # noqa: E402
 
 from smarthand.analysis.robustness import perturbed_runs, time_scaled  # noqa: E402
-from smarthand.control import error_dynamics, gains, lqr_riccati  # noqa: E402
+from smarthand.control import error_dynamics, lqr_riccati  # noqa: E402
 from smarthand.dynamics.numeric import mass_matrix_and_bias  # noqa: E402
 from smarthand.models import default_scenario  # noqa: E402
-from smarthand.simulation import preparation, scenario_reference, simulate_scenario  # noqa: E402
+from smarthand.simulation import scenario_reference, simulate_scenario  # noqa: E402
 from smarthand.simulation.compiled import BatchRun, prepare_run, simulate_batch, simulate_compiled  # noqa: E402
 from smarthand.simulation.grid import step_grid  # noqa: E402
 from smarthand.simulation.preparation import transient_rate  # noqa: E402
@@ -53,10 +53,7 @@ STEPS = (1e-2, 5e-3, 2.5e-3, 2e-3, 1e-3)  # candidate RK4 steps, largest first (
 GRADED_STARTS = (1e-2, 2e-3, 1e-3, 5e-4, 2.5e-4)  # candidate first steps of a grid graded up to 10 ms
 
 
-def _fresh() -> None:
-    """Forget every memoised reference and Riccati solution: the next call pays for them."""
-    preparation._reference.cache_clear()
-    gains._riccati.cache_clear()
+_fresh = forget_preparation
 
 
 def _tight(scenario, finger, controller, plant=None):

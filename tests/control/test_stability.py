@@ -41,6 +41,16 @@ def test_the_lqr_poles_are_those_of_a_minus_bk(paper):
     assert schedule.K.shape == (11, 2, 4)  # the finite-horizon gain follows its schedule K(t)
 
 
+@pytest.mark.parametrize("controller", ["pid", "lqr", "lqr_inf", "pd", "pid_torque"])
+def test_the_pole_bound_bounds_every_pole(paper, controller):
+    for finger in ("thumb", "index"):
+        loop = linearized_loop(controller, paper, finger)
+        fastest = np.abs(loop.poles()).max()
+        norm = np.abs(loop.matrices()).sum(axis=2).max()  # the infinity norm of each matrix, the largest
+        assert fastest <= loop.pole_bound() * (1 + 1e-12)
+        assert loop.pole_bound() == pytest.approx(max(1.0, norm), rel=1e-12)
+
+
 def test_a_torque_loop_acts_through_the_inertia(paper):
     loop = linearized_loop("pid_torque", paper, "thumb")
     setup = paper.fingers["thumb"]

@@ -189,6 +189,7 @@ def test_divergence_is_reported_not_silent(short_paper, refs):
 
     with pytest.raises(SimulationDivergedError, match=r"at t = 0\.5005 s: tau_1 = nan N m is non-finite"):
         simulate_compiled(short_paper, "thumb", "lqr", reference=poisoned)
+
     # the exactly linearized loop (LQR, plant = model) checks the torque's magnitude where it records it,
     # at the output samples: a desired acceleration 1e6 rad/s^2 too large from t > 0.5005 s stops it at the next sample
     def kicked(t):

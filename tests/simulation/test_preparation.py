@@ -15,7 +15,13 @@ import pytest
 from smarthand.models import ScenarioError, scenario_from_dict
 from smarthand.models.conditions import Conditions, Disturbance, Sampling
 from smarthand.simulation import check_reachability, reachability_errors, simulate_compiled
-from smarthand.simulation.preparation import RK4_REAL_LIMIT, _rk4_growth, closed_loop_errors, run_bytes
+from smarthand.simulation.preparation import (
+    RK4_DISK_RADIUS,
+    RK4_REAL_LIMIT,
+    _rk4_growth,
+    closed_loop_errors,
+    run_bytes,
+)
 from smarthand.simulation.result import SimulationDivergedError
 
 
@@ -105,6 +111,12 @@ def test_the_rk4_stability_limit():
     assert _rk4_growth(np.array(-RK4_REAL_LIMIT)) == pytest.approx(1.0, abs=1e-12)
     assert _rk4_growth(np.array(-2.7)) < 1 < _rk4_growth(np.array(-2.9))
     assert _rk4_growth(np.array(2.8j)) < 1 < _rk4_growth(np.array(2.9j))  # |R(iy)| <= 1 up to y = 2 sqrt(2)
+    # the half-disk the step check accepts without eigenvalues: |R| <= 1 on a fine polar grid of it, and not
+    # on the half-disk of radius 2.62 (the region's boundary is nearest the origin at 2.6157)
+    r, theta = np.meshgrid(np.linspace(0.0, 1.0, 801), np.linspace(0.5 * np.pi, 1.5 * np.pi, 801))
+    z = r * np.exp(1j * theta)
+    assert _rk4_growth(RK4_DISK_RADIUS * z).max() <= 1.0 + 1e-15
+    assert _rk4_growth(2.62 * z).max() > 1.0
 
 
 def test_a_delay_not_shorter_than_the_motion_is_refused(short):

@@ -110,6 +110,15 @@ class LinearizedLoop:
         scale = np.maximum(1.0, np.abs(lam).max(axis=1, keepdims=True))
         return np.sum(lam.real >= -_STABLE_MARGIN * scale, axis=1)
 
+    def pole_bound(self) -> float:
+        """An upper bound on every pole's magnitude [1/s], found without eigenvalues.
+
+        The largest row sum of :math:`|A|` over the gains' times: the closed-loop matrices' infinity norm,
+        which bounds their spectral radius.
+        """
+        rows = np.abs(self.K).sum(axis=2) + np.abs(self.K_I).sum(axis=1)
+        return float(max(1.0, rows.max()))
+
     def fastest_pole(self) -> complex:
         """The pole of largest magnitude over the gains' times [1/s]."""
         lam = self.poles().ravel()

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from functools import lru_cache
+from functools import cached_property, lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
@@ -75,8 +75,6 @@ class StepGrid:
         Step times [s]; every output time is one of them.
     out_steps : ndarray of int, shape (m,)
         Index in `ts` of each output time.
-    stage_times : ndarray, shape (2N + 1,)
-        RK4 stage times ``t_0, t_0 + h_0/2, t_1, t_1 + h_1/2, ...`` [s]; ``stage_times[2k] = ts[k]``.
     step : float
         The longest step [s] (that of the output intervals of full length, after any initial transient).
     """
@@ -84,8 +82,21 @@ class StepGrid:
     t_out: NDArray[np.float64]
     ts: NDArray[np.float64]
     out_steps: NDArray[np.int64]
-    stage_times: NDArray[np.float64]
     step: float
+
+    @cached_property
+    def stage_times(self) -> NDArray[np.float64]:
+        """RK4 stage times ``t_0, (t_0 + t_1)/2, t_1, ...`` [s], shape (2N + 1,), read-only; ``[2k]`` is ``ts[k]``.
+
+        Built on first use (the compiled loop computes its midpoints itself; a callable reference is sampled
+        here).
+        """
+        ts = self.ts
+        stage = np.empty(2 * len(ts) - 1)
+        stage[0::2] = ts
+        stage[1::2] = 0.5 * (ts[:-1] + ts[1:])
+        stage.flags.writeable = False
+        return stage
 
     @property
     def n_steps(self) -> int:
@@ -148,19 +159,19 @@ def step_grid(
             h = np.minimum(dt, dt_initial * np.exp(rate * (t_out[:-1] - t0) / 5.0))
     per = np.maximum(1, np.ceil(lengths / h - 1e-9)).astype(np.int64)
     total = int(per.sum())
-    owner = np.repeat(np.arange(len(lengths)), per)
-    first = np.concatenate([[0], np.cumsum(per)[:-1]])
-    j = np.arange(total) - first[owner]
     ts = np.empty(total + 1)
-    ts[:-1] = t_out[owner] + lengths[owner] * (j / per[owner])
+    if np.all(per == per[0]):  # the same steps in every output interval: its fractions broadcast, no gathers
+        ts[:-1] = (t_out[:-1, None] + lengths[:, None] * (np.arange(per[0]) / per[0])).ravel()
+    else:
+        owner = np.repeat(np.arange(len(lengths)), per)
+        first = np.concatenate([[0], np.cumsum(per)[:-1]])
+        j = np.arange(total) - first[owner]
+        ts[:-1] = t_out[owner] + lengths[owner] * (j / per[owner])
     ts[-1] = t_out[-1]
     out_steps = np.concatenate([[0], np.cumsum(per)]).astype(np.int64)
-    stage = np.empty(2 * total + 1)
-    stage[0::2] = ts
-    stage[1::2] = 0.5 * (ts[:-1] + ts[1:])
-    for arr in (t_out, ts, out_steps, stage):
+    for arr in (t_out, ts, out_steps):
         arr.flags.writeable = False
-    return StepGrid(t_out=t_out, ts=ts, out_steps=out_steps, stage_times=stage, step=float(np.max(lengths / per)))
+    return StepGrid(t_out=t_out, ts=ts, out_steps=out_steps, step=float(np.max(lengths / per)))
 
 
 def control_step(dt: float, conditions: Conditions, dt_out: float, zoh: bool) -> float:

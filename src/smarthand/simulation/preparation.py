@@ -19,7 +19,7 @@ import numpy as np
 
 from smarthand import _limits
 from smarthand._validation import SmarthandError
-from smarthand.control.controllers import CONTROLLERS
+from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
 from smarthand.control.stability import LinearizedLoop, linearized_loop
 from smarthand.kinematics.finger_ik import finger_ik_methods, make_finger_ik_solver
 from smarthand.kinematics.ik.base import IK_METHODS, IKSolver
@@ -264,13 +264,18 @@ def _reference(
 RK4_REAL_LIMIT = 2.785293563405282
 
 
+#: The radius of the largest half-disk {|z| <= r, Re z <= 0} inside RK4's stability region (|R(z)| <= 1 there; the
+#: region's boundary comes nearest the origin in the left half-plane at |z| = 2.6157), rounded down.
+RK4_DISK_RADIUS = 2.6
+
+
 def _rk4_growth(z: np.ndarray) -> np.ndarray:
     """|R(z)| of the classical Runge-Kutta method: the growth per step of a mode exp(lambda t), z = h lambda."""
     return np.abs(1.0 + z * (1.0 + z * (0.5 + z * (1.0 / 6.0 + z / 24.0))))
 
 
 @lru_cache(maxsize=64)
-def _memo_loop(spec, scenario: Scenario, finger_name: str, controller_name: str, configurations: tuple):
+def _memo_loop(spec, scenario: Scenario, finger_name: str, controller_name: str, configurations: tuple | None):
     return linearized_loop(controller_name, scenario, finger_name, configurations=configurations)
 
 
@@ -279,10 +284,13 @@ def _loop(
 ) -> LinearizedLoop | None:
     """The controller's linearized loop (`linearized_loop`), at the configurations of the finger's motion.
 
-    A model-free loop is linearized at the initial configuration and at the reference at 21 times; memoised
-    on the registry entry, the scenario (by value) and those configurations.
+    A feedback-linearized loop's error dynamics do not depend on the configuration: it is memoised on the
+    registry entry and the scenario (by value). A model-free loop is linearized at the initial configuration
+    and at the reference at 21 times, and memoised on those configurations too.
     """
     spec = CONTROLLERS.lookup(controller_name)
+    if spec.lower is not None and compiled_outer_loop(controller_name, scenario, finger_name).feedback_linearized:
+        return _memo_loop(spec, scenario, finger_name, controller_name, None)  # its error dynamics have no q in them
     setup = scenario.fingers[finger_name]
     ref = reference if reference is not None else scenario_reference(scenario, finger_name)
     q = np.vstack([np.asarray(setup.initial_q, dtype=float), ref(np.linspace(scenario.t0, scenario.tf, 21))[0]])
@@ -462,9 +470,11 @@ def sampling_errors(
     if loop is None:
         return errors
     who = f"controller {controller_name!r} on finger {finger_name!r}"
+    period = step if zoh else conditions.control.period
+    if period == 0 and step * loop.pole_bound() <= RK4_DISK_RADIUS:
+        return errors  # every pole within RK4's half-disk: no decaying mode can grow (no eigenvalues needed)
     pole = loop.fastest_pole()
     pole_text = f"{pole.real:.4g} 1/s" if abs(pole.imag) < 1e-9 * abs(pole) else f"{pole:.4g} 1/s"
-    period = step if zoh else conditions.control.period
     if period > 0 and loop.sampling_unstable(period):
         radius = float(loop.sampled_radius(period).max())
         least = loop.minimum_rate()
@@ -553,7 +563,7 @@ def check_compiled_run(
         reference=reference,
     )
     n = scenario.fingers[finger_name].finger.n_joints
-    need = run_bytes(n, stages=len(grid.stage_times), samples=len(grid.t_out))
+    need = run_bytes(n, stages=2 * grid.n_steps + 1, samples=len(grid.t_out))
     if need > _limits.MAX_RUN_BYTES:
         errors.append(
             f"{step_name}: {grid.n_steps} RK4 steps of {grid.step:g} s for the {n} joints of finger {finger_name!r} "

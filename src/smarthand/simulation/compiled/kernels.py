@@ -316,7 +316,7 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
                 i = 2 * k + 1
                 c = 0.5 * h
             if i != at:  # the reference and the gain at the stage time (stage 3's are the next step's first)
-                te = t if st != 1 else 0.5 * (ts[k] + ts[k + 1])  # the midpoint as `step_grid` has it
+                te = t if st != 1 else 0.5 * (ts[k] + ts[k + 1])  # the midpoint as `StepGrid.stage_times` has it
                 kr = hermite_at(rt, rV, rdV, rddV, te, kr, cr, R3, 0)
                 if kt.shape[0] > 1:
                     kg = hermite_at(kt, kV, kdV, kddV, te, kg, ck, Kt3, 0)
