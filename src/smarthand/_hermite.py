@@ -21,7 +21,7 @@ from smarthand._cache import source_module
 __all__ = ["compiled_hermite", "hermite_at", "hermite_points", "hermite_source", "quintic_hermite"]
 
 
-def hermite_at(t_nodes, V, dV, ddV, t, k, c, out, i):
+def hermite_at(t_nodes, V, dV, ddV, t, k, c, out, i, w):
     """The quintic Hermite interpolant of `V` and its derivatives at one time `t`, into ``out[i]``.
 
     On each interval ``[t_k, t_{k+1}]`` of length ``h`` the quintic matching the
@@ -48,6 +48,9 @@ def hermite_at(t_nodes, V, dV, ddV, t, k, c, out, i):
         (``d = 3``).
     i : int
         The row of `out` to fill.
+    w : int
+        Entries per node, ``V.shape[1]``: given, so that where the caller's is a compile-time constant (the
+        engine's, from its number of joints) the loops over them have fixed trip counts once inlined.
 
     Returns
     -------
@@ -55,7 +58,6 @@ def hermite_at(t_nodes, V, dV, ddV, t, k, c, out, i):
         The interval of `t`, whose coefficients `c` now holds.
     """
     m = t_nodes.shape[0]
-    w = V.shape[1]
     inside = t_nodes[0] <= t <= t_nodes[m - 1]
     t = min(max(t, t_nodes[0]), t_nodes[m - 1])
     j = max(k, 0)
@@ -103,7 +105,7 @@ def hermite_points(t_nodes, V, dV, ddV, times, out, c):
     """`quintic_hermite` on the coefficient scratch `c`, shape (6, w): the loop over `times` (`hermite_at`)."""
     k = -1
     for i in range(times.shape[0]):
-        k = hermite_at(t_nodes, V, dV, ddV, times[i], k, c, out, i)
+        k = hermite_at(t_nodes, V, dV, ddV, times[i], k, c, out, i, V.shape[1])
 
 
 def quintic_hermite(t_nodes, V, dV, ddV, times, out):

@@ -56,21 +56,25 @@ FINEST_STEP_SCALE = 0.02
 LONGEST_STEP_SCALE = 8.0
 
 
-_KERNEL_NAMES = ("_matmul", "_copy2", "_grow3", "_step_map", "_derivatives", "_solve_nodes", "_expm_levels")
+_KERNEL_NAMES = ("_copy2", "_grow3", "_step_map", "_derivatives", "_solve_nodes", "_expm_levels")
 
 
-@lru_cache(maxsize=1)
-def _kernels() -> ModuleType:
-    """The compiled kernels of `riccati_kernels.py`, from the on-disk cache."""
+@lru_cache(maxsize=8)
+def _kernels(s: int) -> ModuleType:
+    """The compiled kernels of `riccati_kernels.py` for state size `s` (its ``S_DIM``), from the on-disk cache.
+
+    `_matmul` is inlined where it is called, so that the sizes its callers give are constants in it.
+    """
     text = resources.files("smarthand.control").joinpath("riccati_kernels.py").read_text(encoding="utf-8")
     binding = (
         "\n\n# --- bound by smarthand.control.riccati_fast: every kernel compiled, its machine code cached here ---\n"
         "from numba import njit as _njit  # noqa: E402\n\n"
+        f"S_DIM = {int(s)}\n"
+        '_matmul = _njit(cache=True, error_model="numpy", inline="always")(_matmul)\n'
         f"for _name in {_KERNEL_NAMES!r}:\n"
         '    globals()[_name] = _njit(cache=True, error_model="numpy")(globals()[_name])\n'
     )
-    body = text + binding
-    return source_module("riccati", body)
+    return source_module(f"riccati_s{int(s)}", text + binding)
 
 
 # --- the public solver ---------------------------------------------------------------
@@ -260,7 +264,7 @@ def solve_riccati_fast(
     h0 = T / total
     jmax = int(max(0, min(levels_total, math.floor(math.log2(LONGEST_STEP_SCALE / (lam * h0))))))
     Phis = np.empty((jmax + 2, 2 * s, 2 * s))
-    kernels = _kernels()
+    kernels = _kernels(s)
     kernels._expm_levels(np.ascontiguousarray(-H * (0.5 * h0)), jmax + 2, Phis)
     pos, P, dP, ddP, worst, asym = kernels._solve_nodes(
         Phis, np.ascontiguousarray(A), np.ascontiguousarray(Q), np.ascontiguousarray(S), F, total, jmax, h0, tol

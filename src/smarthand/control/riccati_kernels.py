@@ -4,14 +4,20 @@ This file is not imported as a module: `smarthand.control.riccati_fast` copies
 its text into a generated module in the on-disk
 cache (`smarthand._cache`) and compiles every function there with
 ``numba.njit(cache=True)``, so that their machine code is kept in the cache
-directory, not beside the installed sources.
+directory, not beside the installed sources. One module is generated per state
+size ``s``, bound below as ``S_DIM``: a compile-time constant there, so that the
+loops over the s x s matrices of every node have fixed trip counts (unrolled
+and vectorized by the compiler, with the same arithmetic in the same order).
 """
 
 import numpy as np
 
+#: The state size s; rebound in the generated module (a compile-time constant there).
+S_DIM = 0
 
-def _matmul(X, Y, out):
-    s, r, c = X.shape[0], X.shape[1], Y.shape[1]
+
+def _matmul(X, Y, out, s, r, c):
+    """out (s, c) = X (s, r) @ Y (r, c), with the sizes given (constants where the caller's are)."""
     for i in range(s):
         for j in range(c):
             acc = 0.0
@@ -22,7 +28,7 @@ def _matmul(X, Y, out):
 
 def _step_map(Phi, P, out, D, Nn, Dt, piv, b):
     """out = (Phi21 + Phi22 P)(Phi11 + Phi12 P)^-1, unsymmetrised; D, Nn, Dt (s, s), piv, b (s,) are scratch."""
-    s = P.shape[0]
+    s = S_DIM
     for i in range(s):
         for j in range(s):
             d = Phi[i, j]
@@ -80,15 +86,15 @@ def _step_map(Phi, P, out, D, Nn, Dt, piv, b):
 
 def _derivatives(P, A, Q, S, dP, ddP, W1, W2, W3):
     """dP = dP/dtau = sym(P A) + Q - P S P and ddP = sym(dP A) - sym(P S dP), tau = tf - t."""
-    s = P.shape[0]
-    _matmul(P, A, W1)
-    _matmul(P, S, W2)
-    _matmul(W2, P, W3)
+    s = S_DIM
+    _matmul(P, A, W1, s, s, s)
+    _matmul(P, S, W2, s, s, s)
+    _matmul(W2, P, W3, s, s, s)
     for i in range(s):
         for j in range(s):
             dP[i, j] = W1[i, j] + W1[j, i] + Q[i, j] - W3[i, j]
-    _matmul(dP, A, W1)
-    _matmul(W2, dP, W3)
+    _matmul(dP, A, W1, s, s, s)
+    _matmul(W2, dP, W3, s, s, s)
     for i in range(s):
         for j in range(s):
             ddP[i, j] = W1[i, j] + W1[j, i] - W3[i, j] - W3[j, i]
@@ -113,7 +119,7 @@ def _solve_nodes(Phis, A, Q, S, F, total, jmax, h0, tol):
     Phis[j + 1] = expm(-H h0 2^j) for j = -1..jmax. Returns node positions (units of h0), P, dP/dtau,
     d2P/dtau2, the largest midpoint error estimate and the largest asymmetry before symmetrisation.
     """
-    s = F.shape[0]
+    s = S_DIM
     cap = 256
     pos = np.empty(cap, dtype=np.int64)
     Ps = np.empty((cap, s, s))
@@ -224,14 +230,14 @@ def _expm_levels(X, levels, out):
         for j in range(s):
             Xs[i, j] = X[i, j] * scale
     for k in range(1, 20):  # ||Xs|| <= 1/8: the remainder after degree 19 is below 1e-30
-        _matmul(term, Xs, W)
+        _matmul(term, Xs, W, s, s, s)
         for i in range(s):
             for j in range(s):
                 term[i, j] = W[i, j] / k
                 E[i, j] += term[i, j]
     for _ in range(squarings):
-        _matmul(E, E, W)
+        _matmul(E, E, W, s, s, s)
         _copy2(W, E)
     _copy2(E, out[0])
     for lev in range(1, levels):
-        _matmul(out[lev - 1], out[lev - 1], out[lev])
+        _matmul(out[lev - 1], out[lev - 1], out[lev], s, s, s)

@@ -317,9 +317,9 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
                 c = 0.5 * h
             if i != at:  # the reference and the gain at the stage time (stage 3's are the next step's first)
                 te = t if st != 1 else 0.5 * (ts[k] + ts[k + 1])  # the midpoint as `StepGrid.stage_times` has it
-                kr = hermite_at(rt, rV, rdV, rddV, te, kr, cr, R3, 0)
+                kr = hermite_at(rt, rV, rdV, rddV, te, kr, cr, R3, 0, n)
                 if kt.shape[0] > 1:
-                    kg = hermite_at(kt, kV, kdV, kddV, te, kg, ck, Kt3, 0)
+                    kg = hermite_at(kt, kV, kdV, kddV, te, kg, ck, Kt3, 0, 2 * n * n)
                 at = i
             prev = st - 1 if st > 0 else 0
             for j in range(n):
