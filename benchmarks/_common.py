@@ -51,16 +51,26 @@ def fmt(v: float) -> str:
 def forget_preparation() -> None:
     """Forget every memo of a run's preparation, so that the next call pays for all of it, as on a new scenario.
 
-    The references, the Riccati solutions, the linearized loops (the step check) and the step grids; what
-    stays is what no scenario owns: the compiled code, loaded once per process.
+    What depends on the scenario's motion, horizon and weights: the references, the Riccati solutions, the
+    linearized loops (the step check) and the step grids. What stays is what belongs to the model, as the
+    compiled code does: the kernels loaded once per process and each finger's constant arrays (the Newton IK's
+    coupling and starts, about 0.1 ms per finger the first time: `forget_models` forgets them too).
     """
     from smarthand.control import gains
     from smarthand.simulation import grid, preparation
 
-    preparation._reference.cache_clear()
-    gains._riccati.cache_clear()
-    preparation._memo_loop.cache_clear()
-    grid.step_grid.cache_clear()
+    for memo in (preparation._reference, gains._riccati, preparation._memo_loop, grid.step_grid):
+        memo.cache_clear()
+
+
+def forget_models() -> None:
+    """`forget_preparation`, and each finger's constant arrays (a first call on a finger never seen)."""
+    from smarthand.kinematics import differential
+    from smarthand.kinematics.ik import newton
+
+    forget_preparation()
+    for memo in (newton._constants, newton._starts, newton._own_arrays, differential._coupling):
+        memo.cache_clear()
 
 
 def median_time(fn: Callable[[], object], *, repeats: int, warmup: int = 1) -> tuple[float, list[float]]:

@@ -1,7 +1,9 @@
 """Benchmark what a user calls, end to end, against baselines measured in the same run (issue 12).
 
-Rows (medians of repeats after warm-up; "fresh" = the memo of references and Riccati solutions emptied before
-each call, so the call pays for the inverse kinematics along the path and the Riccati solve):
+Rows (medians of repeats after warm-up; "fresh" = every memo of the preparation emptied before each call
+(`_common.forget_preparation`: references, Riccati solutions, linearized loops, step grids), so the call pays
+for the inverse kinematics along the path, the Riccati solve, the step check and the grid; the single runs also
+give the call on a finger never seen, its constant arrays built too):
 
 * ``simulate_compiled(scenario, finger, "lqr")`` from a fresh scenario, index and thumb, 20 s, at the default
   1 ms step and at the largest step whose joint angles stay within 1e-6 rad of a tight adaptive reference
@@ -37,7 +39,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import Row, forget_preparation, median_time, standalone  # noqa: E402
+from _common import Row, forget_models, forget_preparation, median_time, standalone  # noqa: E402
 
 from smarthand.analysis.robustness import perturbed_runs, time_scaled  # noqa: E402
 from smarthand.control import error_dynamics, lqr_riccati  # noqa: E402
@@ -113,7 +115,7 @@ def bench_single(quick: bool) -> list[Row]:
         simulate_compiled(sc, finger, "lqr")  # warm: compiled code loaded
         errors = {dt: float(np.max(np.abs(simulate_compiled(sc, finger, "lqr", dt=dt).q - tight))) for dt in STEPS}
         dt_ok = next(dt for dt in STEPS if errors[dt] <= TOLERANCE)
-        times = {}
+        times, firsts = {}, {}  # fresh scenario; and a finger never seen (its constant arrays built too)
         for dt in sorted({dt_ok, 1e-3}, reverse=True):
 
             def call(dt=dt, finger=finger):
@@ -121,6 +123,12 @@ def bench_single(quick: bool) -> list[Row]:
                 return simulate_compiled(sc, finger, "lqr", dt=dt)
 
             times[dt], _ = median_time(call, repeats=reps, warmup=2)
+
+            def first(dt=dt, finger=finger):
+                forget_models()
+                return simulate_compiled(sc, finger, "lqr", dt=dt)
+
+            firsts[dt], _ = median_time(first, repeats=reps, warmup=2)
         t_ref, _ = median_time(lambda f=finger: (_fresh(), scenario_reference(sc, f)), repeats=reps, warmup=1)
         t_ric, _ = median_time(lambda f=finger: (_fresh(), lqr_riccati(sc, f, solver="fast")), repeats=reps, warmup=1)
         breakdown = {}
@@ -149,8 +157,8 @@ def bench_single(quick: bool) -> list[Row]:
             goal = target if dt == dt_ok else 10e-3
             rows.append(
                 Row(
-                    f"single run end to end, fresh scenario (compiled code cached), {finger}, LQR, 20 s, "
-                    f"RK4 {dt * 1e3:g} ms",
+                    f"single run end to end, fresh scenario (compiled code and the finger's constant arrays cached), "
+                    f"{finger}, LQR, 20 s, RK4 {dt * 1e3:g} ms",
                     t * 1e3,
                     "ms",
                     f"<= {goal * 1e3:g} ms; >= 100x the user's SciPy",
@@ -159,7 +167,8 @@ def bench_single(quick: bool) -> list[Row]:
                     baseline=t_user * 1e3,
                     note=f"error {errors[dt]:.1e} rad (user's {err_user:.1e}); reference {t_ref * 1e3:.2f} + Riccati "
                     f"{t_ric * 1e3:.2f} + preparation {prepare * 1e3:.2f} (reused reference and Riccati) "
-                    f"+ loop {loop * 1e3:.2f} ms",
+                    f"+ loop {loop * 1e3:.2f} ms; on a finger never seen (its constant arrays built too): "
+                    f"{firsts[dt] * 1e3:.2f} ms",
                 )
             )
     return rows

@@ -9,15 +9,25 @@ A spatial finger's :math:`J_\theta` is 3 x k with k <= 3 independent coordinates
 k < 3 (a finger flexing in its own plane) the fingertip moves on a surface or curve and its velocity must lie
 in the range of :math:`J_\theta`, which the least-squares solution then reproduces exactly (checked to a
 relative 1e-8). More than three independent coordinates are redundant for a fingertip position and refused.
+
+A planar finger's rates run in compiled code (`rates_kernels.py`, generated into the on-disk cache by
+`smarthand._cache.source_module`): the 2 x 2 Jacobian in closed form, its singular-value check, Cramer's rule
+and :math:`\dot J \dot q` in one loop over the configurations, the sums of `smarthand.kinematics.forward`'s.
 """
 
 from __future__ import annotations
 
+import math
+from functools import lru_cache
+from importlib import resources
+from types import ModuleType
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smarthand._cache import source_module
 from smarthand._validation import SmarthandError
-from smarthand.kinematics.forward import coupled_jacobian, jacobian_dot
+from smarthand.kinematics.forward import _joints
 from smarthand.kinematics.spatial import fingertip_jacobian, jacobian_dot_times_rate
 from smarthand.models.finger import Finger
 from smarthand.models.spatial import SpatialFinger
@@ -33,43 +43,72 @@ class SingularConfigurationError(SmarthandError):
     """The Jacobian is singular or nearly so, and joint rates are undefined."""
 
 
-def _solve(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str) -> NDArray[np.float64]:
-    return _cramer(_planar_inverse(finger, q, rhs, name), rhs)
+@lru_cache(maxsize=1)
+def _kernels() -> ModuleType:
+    """The compiled planar rates (`rates_kernels.py`), from the on-disk cache."""
+    text = resources.files("smarthand.kinematics").joinpath("rates_kernels.py").read_text(encoding="utf-8")
+    names = ("coupled_inverse", "jacobian_dot_times_rate", "cramer_into", "planar_rates")
+    body = (
+        text
+        + "\n\nfrom numba import njit as _njit  # noqa: E402\n\n"
+        + "".join(f"{name} = _njit(cache=True)({name})\n" for name in names)
+    )
+    return source_module("planar_rates", body)
 
 
-def _planar_inverse(finger: Finger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str) -> tuple:
-    """The entries ``(a, b, c, d)`` of :math:`J_\\theta` at `q` and its determinant, checked (and `rhs`'s shape)."""
-    Jt = coupled_jacobian(finger, q)
-    if rhs.shape != q.shape[:-1] + (2,):
-        raise SmarthandError(f"`{name}` must have shape {q.shape[:-1] + (2,)} to match `q`, got {rhs.shape}")
-    if Jt.shape[-2] != Jt.shape[-1]:
+def _planar(finger: Finger, q, v, a, dq=None, *, mode: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Rates (mode 1), accelerations from `dq` (mode 2) or both (mode 0) of a planar finger, checked.
+
+    The Jacobian :math:`J_\\theta` at each `q`, its singular-value check, Cramer's rule and
+    :math:`\\dot J \\dot q` run in one compiled loop (`rates_kernels.planar_rates`).
+    """
+    n = finger.n_joints
+    q = _joints(finger, q)
+    batch = q.shape[:-1]
+    if mode == 2:
+        dq = _joints(finger, dq, "dq")
+        shape = np.broadcast_shapes(batch, dq.shape[:-1]) + (2,)
+        if a.shape != shape:
+            raise SmarthandError(f"`a` must have shape {shape} to match `q`, got {a.shape}")
+        dq = np.broadcast_to(dq, q.shape)
+    rhs, name = (a, "a") if mode == 2 else (v, "v")
+    if rhs.shape != batch + (2,):
+        raise SmarthandError(f"`{name}` must have shape {batch + (2,)} to match `q`, got {rhs.shape}")
+    if finger.n_independent != 2:
         raise SmarthandError(
-            f"finger {finger.name!r} has {Jt.shape[-1]} independent coordinates; joint rates from fingertip "
+            f"finger {finger.name!r} has {finger.n_independent} independent coordinates; joint rates from fingertip "
             "rates need exactly 2 (use a coupling)"
         )
-    # 2 x 2 in closed form (a batched SVD and LU cost ~1 us per matrix, this ~10 ns): with
-    # F = |J|_F^2 = s1^2 + s2^2 and det = s1 s2, s1^2 = (F + sqrt(F^2 - 4 det^2)) / 2 and s2 / s1 = |det| / s1^2
-    (a, b), (c, d) = np.moveaxis(Jt, (-2, -1), (0, 1))
-    det = a * d - b * c
-    frob = a * a + b * b + c * c + d * d
-    s1_sq = 0.5 * (frob + np.sqrt(np.maximum(frob * frob - 4.0 * det * det, 0.0)))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.where(s1_sq > 0.0, np.abs(det) / s1_sq, 0.0)
-    if np.any(ratio < MIN_CONDITION_RATIO):
-        bad = np.unravel_index(np.argmin(ratio), ratio.shape) if ratio.ndim else ()
+    if mode == 0 and a.shape != batch + (2,):
+        raise SmarthandError(f"`a` must have shape {batch + (2,)} to match `q`, got {a.shape}")
+    m = math.prod(batch)
+    flat = lambda x, width: np.ascontiguousarray(x, dtype=float).reshape(m, width)  # noqa: E731
+    out_dq = np.empty((m, n))
+    out_ddq = np.empty((m, n)) if mode != 1 else out_dq
+    ratio = np.empty(m)
+    dummy = np.empty((0, 0))
+    bad = _kernels().planar_rates(
+        np.asarray(finger.lengths, dtype=float), _coupling(finger), flat(q, n),
+        flat(v, 2) if mode != 2 else dummy, flat(a, 2) if mode != 1 else dummy,
+        flat(dq, n) if mode == 2 else dummy, out_dq, out_ddq, ratio, MIN_CONDITION_RATIO, mode,
+    )  # fmt: skip
+    if bad:
+        ratio = ratio.reshape(batch)
+        worst = np.unravel_index(np.argmin(ratio), batch) if batch else ()
         raise SingularConfigurationError(
-            f"the Jacobian of finger {finger.name!r} is singular at q = {np.round(q[bad], 6).tolist()} rad "
-            f"(singular-value ratio {ratio[bad]:.2e} < {MIN_CONDITION_RATIO:.0e}); "
+            f"the Jacobian of finger {finger.name!r} is singular at q = {np.round(q[worst], 6).tolist()} rad "
+            f"(singular-value ratio {ratio[worst]:.2e} < {MIN_CONDITION_RATIO:.0e}); "
             "the fingertip velocity does not determine the joint rates there"
         )
-    return a, b, c, d, det
+    return out_dq.reshape(q.shape), out_ddq.reshape(q.shape)
 
 
-def _cramer(inverse: tuple, rhs: NDArray[np.float64]) -> NDArray[np.float64]:
-    """:math:`J_\\theta^{-1}` rhs by Cramer's rule, from `_planar_inverse`'s entries and determinant."""
-    a, b, c, d, det = inverse
-    r0, r1 = rhs[..., 0], rhs[..., 1]
-    return np.stack([d * r0 - b * r1, a * r1 - c * r0], axis=-1) / det[..., None]
+@lru_cache(maxsize=64)
+def _coupling(finger: Finger) -> NDArray[np.float64]:
+    """`finger`'s coupling matrix, C-contiguous, built once per finger (read only)."""
+    S = np.ascontiguousarray(finger.coupling_matrix, dtype=float)
+    S.flags.writeable = False
+    return S
 
 
 def _solve_spatial(finger: SpatialFinger, q: NDArray[np.float64], rhs: NDArray[np.float64], name: str):
@@ -127,9 +166,10 @@ def joint_velocities(finger: Finger | SpatialFinger, q: ArrayLike, v: ArrayLike)
         [rad/s], consistent with the coupling.
     """
     q = np.asarray(q, dtype=float)
-    solve = _solve_spatial if isinstance(finger, SpatialFinger) else _solve
-    dtheta = solve(finger, q, np.asarray(v, dtype=float), "v")
-    return dtheta @ finger.coupling_matrix.T
+    v = np.asarray(v, dtype=float)
+    if not isinstance(finger, SpatialFinger):
+        return _planar(finger, q, v, None, mode=1)[0]
+    return _solve_spatial(finger, q, v, "v") @ finger.coupling_matrix.T
 
 
 def joint_accelerations(
@@ -153,11 +193,11 @@ def joint_accelerations(
     """
     q = np.asarray(q, dtype=float)
     dq = np.asarray(dq, dtype=float)
-    spatial = isinstance(finger, SpatialFinger)
-    dJq = jacobian_dot_times_rate(finger, q, dq) if spatial else (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
+    if not isinstance(finger, SpatialFinger):
+        return _planar(finger, q, None, np.asarray(a, dtype=float), dq, mode=2)[1]
+    dJq = jacobian_dot_times_rate(finger, q, dq)
     a = _checked_acceleration(a, dJq)
-    ddtheta = (_solve_spatial if spatial else _solve)(finger, q, a - dJq, "a")
-    return ddtheta @ finger.coupling_matrix.T
+    return _solve_spatial(finger, q, a - dJq, "a") @ finger.coupling_matrix.T
 
 
 def _checked_acceleration(a: ArrayLike, dJq: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -192,11 +232,4 @@ def joint_rates(
     if isinstance(finger, SpatialFinger):
         dq = joint_velocities(finger, q, v)
         return dq, joint_accelerations(finger, q, dq, a)
-    q = np.asarray(q, dtype=float)
-    v = np.asarray(v, dtype=float)
-    S = finger.coupling_matrix
-    inverse = _planar_inverse(finger, q, v, "v")
-    dq = _cramer(inverse, v) @ S.T
-    dJq = (jacobian_dot(finger, q, dq) @ dq[..., None])[..., 0]
-    a = _checked_acceleration(a, dJq)
-    return dq, _cramer(inverse, a - dJq) @ S.T
+    return _planar(finger, np.asarray(q, dtype=float), np.asarray(v, dtype=float), np.asarray(a, dtype=float), mode=0)

@@ -65,9 +65,30 @@ def forward_kinematics(finger: Finger, q: ArrayLike) -> NDArray[np.float64]:
         Fingertip position ``(X, Y)`` [m].
     """
     q = _joints(finger, q)
-    phi = np.cumsum(q, axis=-1)
+    phi = _cumulative(q)
     L = np.asarray(finger.lengths)
-    return np.asarray(finger.base) + np.stack([(L * np.cos(phi)).sum(-1), (L * np.sin(phi)).sum(-1)], axis=-1)
+    return np.asarray(finger.base) + np.stack([_total(L * np.cos(phi)), _total(L * np.sin(phi))], axis=-1)
+
+
+# NumPy's cumsum and sum along a short last axis cost ~5 us each on a few hundred rows; the same sums, left to
+# right as NumPy does them, column by column cost a fraction of that
+
+
+def _cumulative(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``np.cumsum(q, axis=-1)``, the same sums, column by column."""
+    out = np.empty(np.shape(q))
+    out[..., 0] = q[..., 0]
+    for k in range(1, q.shape[-1]):
+        out[..., k] = out[..., k - 1] + q[..., k]
+    return out
+
+
+def _total(x: NDArray[np.float64]) -> NDArray[np.float64]:
+    """``x.sum(-1)``, the same sums (left to right), column by column."""
+    out = x[..., 0].copy()
+    for k in range(1, x.shape[-1]):
+        out += x[..., k]
+    return out
 
 
 def jacobian(finger: Finger, q: ArrayLike) -> NDArray[np.float64]:

@@ -160,8 +160,10 @@ def step_grid(
     per = np.maximum(1, np.ceil(lengths / h - 1e-9)).astype(np.int64)
     total = int(per.sum())
     ts = np.empty(total + 1)
-    if np.all(per == per[0]):  # the same steps in every output interval: its fractions broadcast, no gathers
-        ts[:-1] = (t_out[:-1, None] + lengths[:, None] * (np.arange(per[0]) / per[0])).ravel()
+    if np.all(per == per[0]):  # the same steps in every output interval: its fractions broadcast, in place
+        steps = ts[:-1].reshape(len(lengths), per[0])
+        np.multiply(lengths[:, None], np.arange(per[0]) / per[0], out=steps)
+        steps += t_out[:-1, None]
     else:
         owner = np.repeat(np.arange(len(lengths)), per)
         first = np.concatenate([[0], np.cumsum(per)[:-1]])

@@ -3,13 +3,31 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
+from importlib import resources
+from types import ModuleType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from smarthand._cache import source_module
 from smarthand._validation import SmarthandError, as_array
 
 __all__ = ["CubicTrajectory", "cubic_coefficients", "cubic_trajectory"]
+
+
+_NO_BOUNDARY = np.empty((0, 0))  # a trajectory without `boundary`
+
+
+@lru_cache(maxsize=1)
+def _kernels() -> ModuleType:
+    """The compiled evaluation (`cubic_kernels.py`), from the on-disk cache."""
+    text = resources.files("smarthand.trajectory").joinpath("cubic_kernels.py").read_text(encoding="utf-8")
+    body = (
+        text
+        + "\n\nfrom numba import njit as _njit  # noqa: E402\n\ncubic_evaluate = _njit(cache=True)(cubic_evaluate)\n"
+    )
+    return source_module("cubic", body)
 
 
 def _span(t0: float, tf: float) -> tuple[float, float]:
@@ -41,12 +59,28 @@ def cubic_coefficients(
         ``A[k]`` multiplies :math:`t^k` (eq. 1).
     """
     t0, tf = _span(t0, tf)
+    return _solved(t0, tf, _conditions(p0, v0, pf, vf))
+
+
+def _conditions(p0: ArrayLike, v0: ArrayLike, pf: ArrayLike, vf: ArrayLike) -> NDArray[np.float64]:
+    """The boundary conditions :math:`P = [p_0, v_0, p_f, v_f]` (eq. 7), shape (4, d), each checked."""
+    try:  # the usual case in one array: four finite vectors of one length
+        P = np.array((p0, v0, pf, vf), dtype=float)
+        if P.ndim == 2 and np.isfinite(P).all():
+            return P
+    except (TypeError, ValueError):
+        pass
     p0 = as_array(np.atleast_1d(as_array(p0, "p0")), "p0", (None,))
     d = p0.shape[0]
-    P = np.vstack(
+    return np.vstack(
         [p0]
         + [as_array(np.atleast_1d(as_array(v, name)), name, (d,)) for v, name in ((v0, "v0"), (pf, "pf"), (vf, "vf"))]
     )
+
+
+def _solved(t0: float, tf: float, P: NDArray[np.float64]) -> NDArray[np.float64]:
+    """:math:`A = T^{-1} P` (eq. 5) for checked times and conditions, shape (4, d)."""
+    d = P.shape[1]
     try:
         T = np.array(
             [
@@ -107,17 +141,15 @@ class CubicTrajectory:
             Position [m], velocity [m/s] and acceleration [m/s^2].
         """
         t = np.asarray(t, dtype=float)
-        tc = (np.clip(t, self.t0, self.tf) - self.t0)[..., None]
-        inside = ((t >= self.t0) & (t <= self.tf))[..., None]
-        A0, A1, A2, A3 = self.coefficients
-        p = A0 + tc * (A1 + tc * (A2 + tc * A3))
-        v = (A1 + tc * (2 * A2 + 3 * A3 * tc)) * inside
-        a = (2 * A2 + 6 * A3 * tc) * inside
-        if self.boundary is not None:
-            for where, (pb, vb) in ((t == self.t0, self.boundary[:2]), (t == self.tf, self.boundary[2:])):
-                p = np.where(where[..., None], pb, p)
-                v = np.where(where[..., None], vb, v)
-        return p, v, a
+        A = np.ascontiguousarray(self.coefficients, dtype=float).reshape(4, -1)
+        shape = t.shape + A.shape[1:]
+        boundary = _NO_BOUNDARY if self.boundary is None else np.ascontiguousarray(self.boundary, dtype=float)
+        if boundary.shape != (4, A.shape[1]) and self.boundary is not None:
+            boundary = np.ascontiguousarray(np.broadcast_to(boundary.reshape(4, -1), (4, A.shape[1])))
+        flat = np.ascontiguousarray(t.reshape(-1))
+        p, v, a = np.empty((3, flat.size, A.shape[1]))
+        _kernels().cubic_evaluate(A, self.t0, self.tf, boundary, flat, p, v, a)
+        return p.reshape(shape), v.reshape(shape), a.reshape(shape)
 
 
 def cubic_trajectory(
@@ -138,6 +170,6 @@ def cubic_trajectory(
     CubicTrajectory
     """
     t0, tf = _span(t0, tf)
-    A = cubic_coefficients(0.0, p0, v0, float(tf) - float(t0), pf, vf)
-    boundary = np.array([np.broadcast_to(np.asarray(x, dtype=float), A.shape[1:]) for x in (p0, v0, pf, vf)])
-    return CubicTrajectory(A, float(t0), float(tf), boundary)
+    P = _conditions(p0, v0, pf, vf)
+    A = _solved(*_span(0.0, tf - t0), P)
+    return CubicTrajectory(A, t0, tf, P)

@@ -20,7 +20,14 @@ from numpy.typing import NDArray
 
 from smarthand._cache import source_module
 from smarthand.kinematics.forward import coupled_jacobian, forward_kinematics
-from smarthand.kinematics.ik.base import LIMIT_SLACK, POSITION_TOLERANCE, IKResult, make_result, register_ik_method
+from smarthand.kinematics.ik.base import (
+    LIMIT_SLACK,
+    POSITION_TOLERANCE,
+    IKResult,
+    judged,
+    make_result,
+    register_ik_method,
+)
 from smarthand.models.finger import Finger
 
 __all__ = ["NewtonIK", "damped_newton", "newton_solve"]
@@ -28,13 +35,17 @@ __all__ = ["NewtonIK", "damped_newton", "newton_solve"]
 
 @lru_cache(maxsize=1)
 def _kernels() -> ModuleType:
-    """The compiled continuation (`newton_kernels.py`), from the on-disk cache."""
+    """The compiled continuation and path solve (`newton_kernels.py`), from the on-disk cache."""
     here = resources.files("smarthand.kinematics.ik")
     # the solve's text in the same generated module (compiled and cached with it, its text in the cache key)
     text = "\n\n".join(here.joinpath(f).read_text(encoding="utf-8") for f in ("newton_kernels.py", "small_solve.py"))
-    body = text + (
-        "\n\nfrom numba import njit as _njit  # noqa: E402\n\n"
-        "solve_small = _njit(cache=True)(solve_small)\nnewton_path = _njit(cache=True)(newton_path)\n"
+    body = (
+        text
+        + "\n\nfrom numba import njit as _njit  # noqa: E402\n\n"
+        + "".join(
+            f"{name} = _njit(cache=True)({name})\n"
+            for name in ("solve_small", "newton_path", "wrapped_node", "reached", "newton_nodes")
+        )
     )
     return source_module("newton_path", body)
 
@@ -153,6 +164,48 @@ def damped_newton(
     return theta
 
 
+@lru_cache(maxsize=64)
+def _constants(finger: Finger) -> tuple:
+    """`finger`'s arrays that `NewtonIK` reads, built once per finger (read only).
+
+    The coupling S, its pseudo-inverse, the box of the independent coordinates, the joint limits, the base and the
+    link lengths, and the joints that are their own independent coordinate with their limits' centre.
+    """
+    S = np.ascontiguousarray(finger.coupling_matrix, dtype=float)
+    lim = finger.limits_array
+    arrays = (S, np.linalg.pinv(S), finger.independent_limits, lim, np.asarray(finger.base, dtype=float),
+              np.asarray(finger.lengths, dtype=float))  # fmt: skip
+    for a in arrays:
+        a.flags.writeable = False
+    # joints that are their own independent coordinate (FK is 2 pi periodic in them), with their limits' centre
+    own = tuple(
+        (i, lim[i].mean())
+        for i, row in enumerate(S)
+        if len(nz := np.flatnonzero(row)) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
+    )
+    return (*arrays, own)
+
+
+_NO_STARTS = np.empty((0, 8))  # `newton_nodes` with the first solution given
+
+
+@lru_cache(maxsize=64)
+def _own_arrays(own: tuple) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """`_constants`' own joints as the arrays of the compiled route: their indices and their limits' centres."""
+    return np.array([i for i, _ in own], dtype=np.int64), np.array([c for _, c in own], dtype=float)
+
+
+@lru_cache(maxsize=64)
+def _starts(finger: Finger, grid: int) -> NDArray[np.float64]:
+    """The ``grid**k`` starting points inside `finger`'s box of independent coordinates (read only)."""
+    box = finger.independent_limits
+    box = np.where(np.isfinite(box), box, np.sign(box) * np.pi)
+    axes = [np.linspace(lo, hi, grid + 2)[1:-1] for lo, hi in box]
+    starts = np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+    starts.flags.writeable = False
+    return starts
+
+
 @register_ik_method("newton")
 class NewtonIK:
     """Newton-Raphson for any planar finger with two independent coordinates.
@@ -178,25 +231,11 @@ class NewtonIK:
         self.tolerance = tolerance
         self.grid = grid
         self.max_iterations = max_iterations
-        # the finger's constant arrays, built once (the path's solve uses each several times)
-        S = self._S = np.ascontiguousarray(finger.coupling_matrix, dtype=float)
-        self._pinv = np.linalg.pinv(S)
-        self._box = finger.independent_limits
-        self._lim = finger.limits_array
-        self._base = np.asarray(finger.base, dtype=float)
-        self._lengths = np.asarray(finger.lengths, dtype=float)
-        # joints that are their own independent coordinate (FK is 2 pi periodic in them), with their limits' centre
-        self._own = [
-            (i, self._lim[i].mean())
-            for i, row in enumerate(S)
-            if len(nz := np.flatnonzero(row)) == 1 and np.count_nonzero(S[:, nz[0]]) == 1 and abs(row[nz[0]]) == 1.0
-        ]
+        # the finger's constant arrays, built once per finger (the path's solve uses each several times)
+        self._S, self._pinv, self._box, self._lim, self._base, self._lengths, self._own = _constants(finger)
 
     def _starts(self) -> NDArray[np.float64]:
-        box = self._box
-        box = np.where(np.isfinite(box), box, np.sign(box) * np.pi)
-        axes = [np.linspace(lo, hi, self.grid + 2)[1:-1] for lo, hi in box]
-        return np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, len(axes))
+        return _starts(self.finger, self.grid)
 
     def solve(self, targets: NDArray[np.float64], *, initial: NDArray[np.float64] | None = None) -> IKResult:
         """Newton from `initial`, then from each grid start in turn for the targets not yet reached.
@@ -250,6 +289,10 @@ class NewtonIK:
         within the limits and the tolerance are solved again one by one from the previous solution, as
         `solve` with ``initial`` would.
 
+        Where no solution needs `_wrapped`'s re-convergence (a shift by whole turns, a clip onto the box) and
+        every target is reached, all of it (the starts, the continuation, the wrapping and the judgement of
+        `make_result`) is one compiled call (`_compiled_path`); otherwise the NumPy route below.
+
         Parameters
         ----------
         targets : ndarray, shape (m, 2)
@@ -261,20 +304,12 @@ class NewtonIK:
         """
         f = self.finger
         targets = np.ascontiguousarray(targets, dtype=float)
-        # the first target from the grid starts in turn, keeping the first start's solution that is reached,
-        # as `solve` would (or the first start's, if none is); each candidate is judged on its own, so the
-        # search stops at the first good one
-        first = targets[:1]
-        found = None
-        for i, th0 in enumerate(self._starts()):
-            candidate = self._wrapped(first, self._continue(first, th0))
-            if i == 0:
-                q0 = candidate[0]
-            if self._ok(first, candidate)[0]:
-                found = q0 = candidate[0]
-                break
+        fast = self._compiled_path(targets)
+        if fast is not None:
+            return fast
+        q0, found = self._first(targets[:1])
         q = np.tile(q0, (len(targets), 1))
-        if len(targets) == 1 or found is None:
+        if len(targets) == 1 or not found:
             return make_result(f, targets, q, self.name, self.tolerance)
         q[1:] = self._wrapped(targets[1:], self._continue(targets[1:], q0 @ self._pinv.T))
         result = make_result(f, targets, q, self.name, self.tolerance)
@@ -286,6 +321,56 @@ class NewtonIK:
                 q[i] = self.solve(targets[i : i + 1], initial=q[i - 1 : i]).q[0]
                 ok[i] = self._ok(targets[i : i + 1], q[i : i + 1])[0]
         return make_result(f, targets, q, self.name, self.tolerance)
+
+    def _first(self, first: NDArray[np.float64]) -> tuple[NDArray[np.float64], bool]:
+        """The first target's solution, shape (n,), from the grid starts in turn, and whether it is reached.
+
+        The first start's solution that is reached, as `solve` would keep (or the first start's, if none is);
+        each candidate is judged on its own, so the search stops at the first good one.
+        """
+        for i, th0 in enumerate(self._starts()):
+            candidate = self._wrapped(first, self._continue(first, th0))
+            if i == 0:
+                q0 = candidate[0]
+            if self._ok(first, candidate)[0]:
+                return candidate[0], True
+        return q0, False
+
+    def _compiled_path(self, targets: NDArray[np.float64]) -> IKResult | None:
+        """`solve_path` in one compiled call (`newton_kernels.newton_nodes`), or None where it needs NumPy.
+
+        None when some solution would be shifted by whole turns or clipped onto the box and re-converged by
+        `_wrapped`, or some target is not reached (its retries): the NumPy route then solves the path.
+        """
+        f = self.finger
+        if targets.ndim != 2 or targets.shape[1] != 2 or len(targets) == 0:
+            return None
+        m = len(targets)
+        q = np.empty((m, f.n_joints))
+        error = np.empty(m)
+        inside = np.empty(m, dtype=bool)
+        own, centre = _own_arrays(self._own)
+
+        def nodes(starts):
+            return _kernels().newton_nodes(
+                self._base, self._lengths, self._S, self._pinv, own, centre, self._box, LIMIT_SLACK, self._lim,
+                starts, targets, 1.0 / f.reach, 1e-14, self.max_iterations, self.tolerance, q, error, inside,
+            )  # fmt: skip
+
+        status = nodes(self._starts())
+        if status == 1:  # a start of the first target needs `_wrapped`'s re-convergence: the NumPy search
+            q0, found = self._first(targets[:1])
+            if not found:
+                return None
+            q[0] = q0
+            status = nodes(_NO_STARTS[:, : self._S.shape[1]])
+        if status != 0:
+            return None
+        ok, success, message = judged(error, inside, self.tolerance)
+        return IKResult(
+            q=q, position_error=error, within_limits=inside, reachable=ok, tolerance=self.tolerance,
+            method=self.name, success=success, message=message,
+        )  # fmt: skip
 
     def _continue(self, targets: NDArray[np.float64], theta0: NDArray[np.float64]) -> NDArray[np.float64]:
         """The compiled continuation from `theta0` along `targets`, shape (m, 2): the coordinates, shape (m, k)."""

@@ -391,14 +391,11 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
                         return _fail(fail, 3, t, j, S[2, j])
                     if CONDITIONS:
                         S[2, j] = min(max(S[2, j], -lim), lim)
-            if exact:
-                for j in range(n):
-                    S[4, j] = S[1, j]
-            else:
+            if not exact:
                 plant_acceleration(Mp, Np, S, L, (d0 + d1 * np.sin(w * t) if d1 != 0.0 else d0) if CONDITIONS else 0.0)
             for j in range(n):
                 kk[st, j] = dq[j]
-                kk[st, n + j] = S[4, j]
+                kk[st, n + j] = S[1, j] if exact else S[4, j]  # ddq: the commanded acceleration itself, or the plant's
             for j in range(nz):  # the integral's rate: the sampled error, or the error at this stage
                 kk[st, 2 * n + j] = S[10, j] if sampled else R[0, j] - q[j]
             if st == 0:
