@@ -434,7 +434,8 @@ def run(ts, out_steps, y0, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, k
     pp, pm : ndarray, shape (P,)
         Parameters of the plant and of the controller's model (`smarthand.dynamics.codegen.dynamics_parameters`).
     same : bool
-        Whether `pp` equals `pm` (then the ideal kernel evaluates the dynamics once per step, see above).
+        Whether `pp` equals `pm` (then the ideal kernel integrates the exact linearization and evaluates the
+        dynamics only at the output samples, see above).
     rt : ndarray, shape (m_r,)
         Node times of the desired motion [s], increasing, ``m_r >= 2``.
     rV, rdV, rddV : ndarray, shape (m_r, n)

@@ -227,7 +227,7 @@ class PreparedRun:
         (P = 4n + 1 planar, 28n + 3 spatial: `smarthand.dynamics.finger_dynamics.engine_parameters`)
         Parameters of the plant and of the controller's model.
     same : bool
-        Whether they are equal (then the ideal kernel evaluates the dynamics once per step).
+        Whether they are equal (then the ideal kernel evaluates the dynamics only at the output samples).
     zoh : bool
     max_torque : float
     cond : ndarray, shape (len(Cond),)
