@@ -54,7 +54,7 @@ def forget_preparation() -> None:
     What depends on the scenario's motion, horizon and weights: the references, the Riccati solutions, the
     linearized loops (the step check) and the step grids. What stays is what belongs to the model, as the
     compiled code does: the kernels loaded once per process and each finger's constant arrays (the Newton IK's
-    coupling and starts, about 0.1 ms per finger the first time: `forget_models` forgets them too).
+    coupling and starts, the torque bound, about 0.1 ms per finger the first time: `forget_models` forgets them too).
     """
     from smarthand.control import gains
     from smarthand.simulation import grid, preparation
@@ -65,11 +65,12 @@ def forget_preparation() -> None:
 
 def forget_models() -> None:
     """`forget_preparation`, and each finger's constant arrays (a first call on a finger never seen)."""
+    from smarthand.dynamics import torque_bound
     from smarthand.kinematics import differential
     from smarthand.kinematics.ik import newton
 
     forget_preparation()
-    for memo in (newton._constants, newton._starts, newton._own_arrays, differential._coupling):
+    for memo in (newton._constants, newton._starts, newton._own_arrays, differential._coupling, torque_bound._constants):
         memo.cache_clear()
 
 

@@ -190,16 +190,17 @@ def test_divergence_is_reported_not_silent(short_paper, refs):
     with pytest.raises(SimulationDivergedError, match=r"at t = 0\.5005 s: tau_1 = nan N m is non-finite"):
         simulate_compiled(short_paper, "thumb", "lqr", reference=poisoned)
 
-    # the exactly linearized loop (LQR, plant = model) checks the torque's magnitude where it records it,
-    # at the output samples: a desired acceleration 1e6 rad/s^2 too large from t > 0.5005 s stops it at the next sample
+    # the exactly linearized loop (LQR, plant = model) computes the torque only at the output samples but checks
+    # max_torque at every stage, as the full integration does: a desired acceleration 1e6 rad/s^2 too large from
+    # t > 0.5005 s stops it at t = 0.501 s (stage 4 of the step from 0.5 s) whatever the output step, as it stops
+    # the full integration of a plant one ulp away
     def kicked(t):
         q, dq, ddq = refs["thumb"](t)
         return q, dq, np.where(np.asarray(t)[..., None] > 0.5005, ddq + 1e6, ddq)
 
-    with pytest.raises(SimulationDivergedError, match=r"at t = 0\.51 s: tau_\d = .* is above 1 N m"):
-        simulate_compiled(short_paper, "thumb", "lqr", reference=kicked, max_torque=1.0)
-    with pytest.raises(SimulationDivergedError, match=r"at t = 0\.501 s: tau_\d = .* is above 1 N m"):
-        simulate_compiled(short_paper, "thumb", "lqr", reference=kicked, max_torque=1.0, dt_out=1e-3)
+    for kwargs in ({}, {"dt_out": 1e-3}, {"dt_out": 0.1}, {"plant": _nudged(short_paper, "thumb")}):
+        with pytest.raises(SimulationDivergedError, match=r"at t = 0\.501 s: tau_\d = .* is above 1 N m"):
+            simulate_compiled(short_paper, "thumb", "lqr", reference=kicked, max_torque=1.0, **kwargs)
     # peak torques of joint 1: 0.044 N m under PID, 0.029 N m under LQR
     runs = [BatchRun(short_paper, "thumb", "pid"), BatchRun(short_paper, "thumb", "lqr")]
     res = simulate_batch(runs, max_torque=0.035)
@@ -325,14 +326,39 @@ def test_graded_grid_is_refused_with_a_control_rate(short_paper):
     assert graded.info["first_step_s"] == pytest.approx(1e-3) and graded.info["step_s"] == pytest.approx(0.01)
 
 
+def _nudged(scenario, finger):
+    """The parameters of `finger`'s model with m_1 one ulp heavier: a plant that takes the full route."""
+    p = dynamics_parameters(scenario.fingers[finger].finger, g=scenario.gravity)
+    p[3] = np.nextafter(p[3], np.inf)
+    return p
+
+
 @pytest.mark.parametrize("controller", ["pid", "lqr"])
 def test_exact_linearization_shortcut_equals_integrating_the_plant(short_paper, refs, controller):
-    # With the plant equal to the model the ideal kernel integrates ddq = ddq_d - u and evaluates M, N once
-    # per step; a plant one ulp away takes the full route (M, N of both and the LDL solve at every stage).
-    p = dynamics_parameters(short_paper.fingers["index"].finger, g=short_paper.gravity)
-    nudged = p.copy()
-    nudged[3] = np.nextafter(p[3], np.inf)  # m_1, one ulp heavier
+    # With the plant equal to the model the ideal kernel integrates ddq = ddq_d - u and evaluates M, N only at
+    # the output samples; a plant one ulp away takes the full route (M, N of both and the LDL solve at every stage).
     fast = simulate_compiled(short_paper, "index", controller, reference=refs["index"])
-    full = simulate_compiled(short_paper, "index", controller, reference=refs["index"], plant=nudged)
+    full = simulate_compiled(short_paper, "index", controller, reference=refs["index"], plant=_nudged(short_paper, "index"))
     np.testing.assert_allclose(fast.q, full.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.tau, full.tau, rtol=1e-10, atol=1e-12)
+
+
+@pytest.mark.parametrize("finger", ["thumb", "index"])
+def test_exact_linearization_shortcut_stops_where_the_full_integration_does(short_paper, refs, finger):
+    # max_torque around the run's recorded peak torque: the shortcut checks it at every stage by the model's
+    # torque bound, and through the torque itself where the bound does not clear it (here during the initial
+    # transient: the bound is at least the gravity term, 0.027 N m for the thumb, 0.039 for the index); its
+    # verdict, success or the time and joint of the failure, is the full integration's
+    peak = float(np.abs(simulate_compiled(short_paper, finger, "lqr", reference=refs[finger]).tau).max())
+    verdicts = set()
+    for factor in (0.5, 0.9, 0.99, 1.0, 1.01, 1.1, 2.0):
+        outcome = []
+        for plant in (None, _nudged(short_paper, finger)):
+            try:
+                simulate_compiled(short_paper, finger, "lqr", reference=refs[finger], plant=plant, max_torque=factor * peak)
+                outcome.append("ok")
+            except SimulationDivergedError as exc:
+                outcome.append(re.search(r"at t = \S+ s: tau_\d", str(exc)).group())
+        assert outcome[0] == outcome[1], factor
+        verdicts.add(outcome[0] == "ok")
+    assert verdicts == {True, False}  # both outcomes were tested

@@ -14,6 +14,7 @@ from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
 from smarthand.control.laws import CompiledOuterLoop
 from smarthand.dynamics.finger_dynamics import engine_parameters
+from smarthand.dynamics.torque_bound import torque_bound
 from smarthand.dynamics.spatial_codegen import n_spatial_parameters
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
@@ -436,6 +437,7 @@ def _run_chunk(items, refs, conds, chunk, outers, n, spatial, grids, module, zoh
     width = n_spatial_parameters(n) if spatial else 4 * n + 1
     pps = np.empty((m, width))
     pms = np.empty((m, width))
+    tbs = np.empty((m, 2))
     same = np.empty(m, dtype=np.bool_)
     kis = np.zeros((m, n))
     nzs = np.zeros(m, dtype=np.int64)
@@ -465,6 +467,7 @@ def _run_chunk(items, refs, conds, chunk, outers, n, spatial, grids, module, zoh
         nzs[row] = outer.n_internal
         y0s[row, : 2 * n] = np.concatenate([setup.initial_q, setup.initial_dq])
         pms[row] = engine_parameters(setup.finger, sc.gravity_vector(r.finger))
+        tbs[row] = torque_bound(setup.finger, sc.gravity_vector(r.finger)).vector
         pps[row] = plant_vector(r.plant, setup.finger, sc.gravity_vector(r.finger), conds[i], f"runs[{i}].plant")
         cvs[row] = condition_vector(conds[i], outer)
         same[row] = bool(np.array_equal(pps[row], pms[row]))
@@ -491,6 +494,7 @@ def _run_chunk(items, refs, conds, chunk, outers, n, spatial, grids, module, zoh
         y0s=y0s,
         pps=pps,
         pms=pms,
+        tbs=tbs,
         same=same,
         rt_all=rt_all,
         rV_all=rV_all,

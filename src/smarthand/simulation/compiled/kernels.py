@@ -30,8 +30,11 @@ stage times is built. ``R``, shape (3, n), holds the stage's :math:`q_d, \dot q_
 In the ideal kernel, when the plant is the controller's model (``same``) and the torque is feedback
 linearized, :math:`\ddot q = M^{-1}(M(\ddot q_d - u) + N - N) = \ddot q_d - u` exactly: the loop
 integrates that, and evaluates M and N only where the torque is recorded (the first stage of each
-output step) for the torque and its ``max_torque`` check; a non-finite command is reported at its own
-stage as the torque it makes. Any other plant is integrated through its own dynamics at every stage.
+output step). ``max_torque`` is checked at every stage all the same, as in the full integration: by the
+model's posture-free bound :math:`|\tau| \le c_I (\lVert a \rVert_1 + 2 \lVert \dot q \rVert_1^2) + c_G`
+(``tb``, `smarthand.dynamics.torque_bound`), a few operations, and through the torque itself where that
+bound does not clear the limit (a non-finite command included). Any other plant is integrated through its
+own dynamics at every stage.
 With ``feedback_linearized`` off (``cond[Cond.FEEDBACK_LINEARIZED] = 0``) the torque is the outer loop's
 output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
 realistic conditions (see `run`): sampled-data control with a delay, sensor
@@ -256,7 +259,7 @@ def _fail(fail, code, t, j, value):
 
 
 @njit(cache=True, error_model="numpy", _nrt=False)
-def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh, cond,
+def _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh, cond,
                q_out, dq_out, tau_out, e_out, fail, kk, S, q, dq, M, N, Mp, Np, L, B, Bt, R3, Kt3, cr, ck):  # fmt: skip
     """The RK4 loop of `run` on preallocated scratch, compiled without reference counting.
 
@@ -364,17 +367,22 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
                 for j in range(n):
                     S[2, j] = S[9, j]
             elif exact and not (st == 0 and record):
-                # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque, and its
-                # check against max_torque, where it is recorded (the output samples); here only if the
-                # command is not finite, to report the torque that it makes
+                # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque is
+                # computed where it is recorded (the output samples); at the other stages max_torque is checked
+                # by the model's posture-free bound |tau| <= tb0 (A + 2 V^2) + tb1 (A, V: 1-norms of a, dq), and
+                # the torque itself is computed and checked only where the bound does not clear the limit
                 outer_law(q, dq, S[0], nz, R, Kt, ki, fl, S[1])
+                a1 = 0.0
+                v1 = 0.0
                 for j in range(n):
-                    if not np.isfinite(S[1, j]):
-                        mass_matrix_and_bias(q, dq, pm, M, N)
-                        control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
-                        for r in range(n):
-                            if not abs(S[2, r]) <= max_torque:
-                                return _fail(fail, 3, t, r, S[2, r])
+                    a1 += abs(S[1, j])
+                    v1 += abs(dq[j])
+                if not (np.isfinite(a1) and tb[0] * (a1 + 2.0 * v1 * v1) + tb[1] <= max_torque):
+                    mass_matrix_and_bias(q, dq, pm, M, N)
+                    control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
+                    for j in range(n):
+                        if not abs(S[2, j]) <= max_torque:
+                            return _fail(fail, 3, t, j, S[2, j])
             else:
                 # continuous: the law at every stage, from the true state, M, N of the model and Mp, Np of the plant
                 if same:
@@ -414,7 +422,7 @@ def _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, k
 
 
 @njit(cache=True, error_model="numpy")
-def run(ts, out_steps, y0, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh, cond, q_out,
+def run(ts, out_steps, y0, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh, cond, q_out,
         dq_out, tau_out, e_out, fail):  # fmt: skip
     """Integrate the closed loop with classical RK4 on the step grid `ts`, shape (N + 1,).
 
@@ -433,9 +441,11 @@ def run(ts, out_steps, y0, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, k
         Initial state ``[q, dq, z]`` [rad, rad/s, rad s]; entries beyond ``2n + nz`` are ignored.
     pp, pm : ndarray, shape (P,)
         Parameters of the plant and of the controller's model (`smarthand.dynamics.codegen.dynamics_parameters`).
+    tb : ndarray, shape (2,)
+        The model's torque bound ``[c_I, c_G]`` [kg m^2, N m] (`smarthand.dynamics.torque_bound.TorqueBound`).
     same : bool
         Whether `pp` equals `pm` (then the ideal kernel integrates the exact linearization and evaluates the
-        dynamics only at the output samples, see above).
+        dynamics only at the output samples, checking ``max_torque`` at the other stages by `tb`, see above).
     rt : ndarray, shape (m_r,)
         Node times of the desired motion [s], increasing, ``m_r >= 2``.
     rV, rdV, rddV : ndarray, shape (m_r, n)
@@ -479,7 +489,7 @@ def run(ts, out_steps, y0, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, k
         # Numba's compiled generator: one state per thread, seeded here, so a run's noise is its seed's alone
         np.random.seed(np.uint32(cond[Cond.SEED]))  # noqa: NPY002 (Numba compiles only the legacy API)
     w = kV.shape[1]
-    return _integrate(ts, out_steps, y, pp, pm, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh,
+    return _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kdV, kddV, ki, nz, max_torque, zoh,
                       cond, q_out, dq_out, tau_out, e_out, fail, np.zeros((4, ny)), np.zeros((11, n)), np.zeros(n),
                       np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)), np.zeros(n), np.zeros((n, n)),
                       np.zeros((nb, n)), np.zeros(nb), np.zeros((1, 3, n)), np.zeros((1, 1, w)), np.zeros((6, n)),
@@ -563,7 +573,7 @@ def metrics(t, e, tau, out):
 
 @njit(cache=True, error_model="numpy", parallel=True)
 def run_batch(
-    ts_all, ts_off, out_all, tout_all, out_off, grid_of, y0s, pps, pms, same, rt_all, rV_all, rdV_all, rddV_all,
+    ts_all, ts_off, out_all, tout_all, out_off, grid_of, y0s, pps, pms, tbs, same, rt_all, rV_all, rdV_all, rddV_all,
     ref_off, ref_of, kt_all, kV_all, kdV_all, kddV_all, gain_off, gain_of, kis, nzs, max_torque, zoh, conds, keep,
     q_all, dq_all, tau_all, res_off, metrics_out, fails,
 ):  # fmt: skip
@@ -592,6 +602,8 @@ def run_batch(
         Initial state ``[q, dq, z]`` of each run [rad, rad/s, rad s].
     pps, pms : ndarray, shape (R, P)
         Parameters of each run's plant and controller's model.
+    tbs : ndarray, shape (R, 2)
+        Each run's model's torque bound (see `run`'s `tb`).
     same : ndarray of bool, shape (R,)
         Whether a run's plant and model parameters are equal.
     rt_all : ndarray, shape (sum of m_r,)
@@ -652,7 +664,7 @@ def run_batch(
             tau_out = np.empty((n_out, n))
         e_out = np.empty((n_out, n))
         code = run(
-            ts, out_steps, y0s[r], pps[r], pms[r], same[r], rt_all[r0:r1], rV_all[r0:r1], rdV_all[r0:r1],
+            ts, out_steps, y0s[r], pps[r], pms[r], tbs[r], same[r], rt_all[r0:r1], rV_all[r0:r1], rdV_all[r0:r1],
             rddV_all[r0:r1], kt_all[g0:g1], kV_all[g0:g1], kdV_all[g0:g1], kddV_all[g0:g1], kis[r], nzs[r],
             max_torque, zoh, conds[r], q_out, dq_out, tau_out, e_out, fails[r],
         )  # fmt: skip

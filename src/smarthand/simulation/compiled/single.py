@@ -51,6 +51,7 @@ from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
 from smarthand.control.laws import CompiledOuterLoop
 from smarthand.dynamics.finger_dynamics import engine_parameters
+from smarthand.dynamics.torque_bound import torque_bound
 from smarthand.kinematics.reference import JointReference
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
@@ -226,6 +227,9 @@ class PreparedRun:
     pp, pm : ndarray, shape (P,)
         (P = 4n + 1 planar, 28n + 3 spatial: `smarthand.dynamics.finger_dynamics.engine_parameters`)
         Parameters of the plant and of the controller's model.
+    tb : ndarray, shape (2,)
+        The model's torque bound (`smarthand.dynamics.torque_bound`), by which the ideal kernel checks
+        ``max_torque`` where it does not evaluate the dynamics.
     same : bool
         Whether they are equal (then the ideal kernel evaluates the dynamics only at the output samples).
     zoh : bool
@@ -243,6 +247,7 @@ class PreparedRun:
     y0: NDArray[np.float64]
     pp: NDArray[np.float64]
     pm: NDArray[np.float64]
+    tb: NDArray[np.float64]
     same: bool
     zoh: bool
     max_torque: float
@@ -262,6 +267,7 @@ class PreparedRun:
             y0=self.y0,
             pp=self.pp,
             pm=self.pm,
+            tb=self.tb,
             same=self.same,
             rt=rt,
             rV=rV,
@@ -367,6 +373,7 @@ def prepare_run(
         y0=y0,
         pp=pp,
         pm=pm,
+        tb=torque_bound(setup.finger, scenario.gravity_vector(finger_name)).vector,
         same=bool(np.array_equal(pp, pm)),
         zoh=zoh,
         max_torque=max_torque,
