@@ -74,6 +74,91 @@ def forget_models() -> None:
         memo.cache_clear()
 
 
+# A command of the `smarthand` program in a fresh Python, its stages timed from inside (JSON on the last line).
+_STAGES = r"""
+import importlib, json, sys, time
+t0 = time.perf_counter()
+spec = json.loads(sys.argv[1])
+sys.path.insert(0, spec["here"])
+import smarthand.cli.main as main
+from _common import forget_preparation
+modules = {name: importlib.import_module(name) for name in spec["modules"]}
+t_imports = time.perf_counter() - t0
+spent, first, originals = {}, {}, {}
+
+def timed(label, fn):
+    def wrapper(*args, **kwargs):
+        first.setdefault(label, (args, kwargs))
+        start = time.perf_counter()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            spent[label] = spent.get(label, 0.0) + time.perf_counter() - start
+    return wrapper
+
+for label, module, path in spec["stages"]:
+    *owner, attr = path.split(".")
+    holder = modules[module]
+    for part in owner:
+        holder = getattr(holder, part)
+    originals.setdefault(label, getattr(holder, attr))
+    setattr(holder, attr, timed(label, getattr(holder, attr)))
+start = time.perf_counter()
+code = main.main(spec["argv"])
+t_command = time.perf_counter() - start
+label = spec["repeat"]
+args, kwargs = first[label]
+forget_preparation()
+start = time.perf_counter()
+originals[label](*args, **({**kwargs, "progress": None} if "progress" in kwargs else kwargs))
+again = time.perf_counter() - start
+once = spent.pop(label) - again
+rest = t_command - once - again - sum(spent.values())
+print(json.dumps({"code": code, "imports": t_imports, "spent": spent, "again": again, "once": once, "rest": rest}))
+"""
+
+
+def command_stages(
+    argv: list[str], stages: list[tuple[str, str, str]], *, repeat: str, env: dict[str, str]
+) -> dict[str, float]:
+    """Where a `smarthand` command spends its wall time [s]: its stages timed from inside a fresh Python.
+
+    `stages` are ``(label, module, attribute)``: each function is wrapped to add its time to its label (the
+    module is imported first: its import counts as the command's). The stage labelled `repeat` (the runs) is
+    called again in the same process with every preparation memo emptied: that time is "the work", the
+    difference is what only its first call pays (loading the compiled code from the cache, imports on first
+    use). Also: the interpreter's start and exit, the imports, and the rest of the command by difference. The
+    values add up to the command's wall time in that process, the repeat left out.
+    """
+    import json
+    import sys
+
+    spec = {
+        "here": os.path.dirname(os.path.abspath(__file__)),
+        "argv": argv,
+        "modules": sorted({m for _, m, _ in stages}),
+        "stages": stages,
+        "repeat": repeat,
+    }
+    start = time.perf_counter()
+    proc = subprocess.run([sys.executable, "-c", _STAGES, json.dumps(spec)], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if proc.returncode != 0:
+        raise RuntimeError(f"smarthand {argv[0]} with timed stages failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
+    result = json.loads(proc.stdout.strip().splitlines()[-1])
+    if result["code"] != 0:
+        raise RuntimeError(f"smarthand {argv[0]} with timed stages exited with {result['code']}")
+    timed = result["imports"] + result["once"] + 2 * result["again"] + result["rest"] + sum(result["spent"].values())
+    return {
+        "interpreter start and exit (the wall time less what was timed inside)": wall - timed,
+        "imports (the command's modules and those of its timed stages)": result["imports"],
+        **result["spent"],
+        f"{repeat}: the work (timed again in the same process, preparation memos emptied)": result["again"],
+        f"{repeat}: first call only (compiled code loaded from the cache, imports on first use)": result["once"],
+        "the rest of the command (by difference)": result["rest"],
+    }
+
+
 def median_time(fn: Callable[[], object], *, repeats: int, warmup: int = 1) -> tuple[float, list[float]]:
     """Median wall time [s] of `repeats` calls of `fn` after `warmup` untimed calls, and all the times."""
     for _ in range(warmup):
@@ -140,7 +225,7 @@ def markdown_table(rows: list[Row]) -> str:
 
 
 def standalone(doc: str, run: Callable[[bool], list[Row]], *, quick_help: str = "fewer repeats") -> None:
-    """The command line of one benchmark file: ``--quick``, then the machine and each row."""
+    """The command line of one benchmark file: ``--quick``, then the machine and each row with its note."""
     import argparse
 
     parser = argparse.ArgumentParser(description=doc.splitlines()[0])
@@ -150,3 +235,5 @@ def standalone(doc: str, run: Callable[[bool], list[Row]], *, quick_help: str = 
         print(f"{k}: {v}")
     for row in run(args.quick):
         print(row.line())
+        if row.note:
+            print(f"    {row.note}")

@@ -8,13 +8,12 @@ Six subprocesses, each a fresh Python:
   busy machine, BLAS thread wake-ups make SciPy's small-matrix calls slow
   (diagnosis row);
 * where the warm compiled run's time goes: one more warm run in a fresh Python
-  whose stages are timed from inside (`_BREAKDOWN`): the interpreter, the
-  imports, reading and validating the scenario, the LQR checks, the study
-  (split into the runs themselves, timed again in the same process with every
-  memo of their preparation emptied, and what only the first call pays:
-  loading the compiled code from the cache and the imports made on first use),
-  the CSVs, the figures (drawing, Matplotlib's import included, and PNG
-  encoding), the report and the rest.
+  whose stages are timed from inside (`_common.command_stages`): the
+  interpreter, the imports, reading and validating the scenario, the LQR
+  checks, the study's runs (timed again in the same process with every memo of
+  their preparation emptied, and what only the first call pays: loading the
+  compiled code from the cache and the imports made on first use), the CSVs,
+  the figures (drawing and PNG encoding), the report and the rest.
 
 "Cold" points ``SMARTHAND_CACHE_DIR`` and ``NUMBA_CACHE_DIR`` at empty
 temporary directories (no generated module, no machine code; Python's own
@@ -40,7 +39,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import Row, machine, median_time  # noqa: E402
+from _common import Row, command_stages, machine  # noqa: E402
 
 
 def _reproduce(out: Path, env: dict[str, str], *, compiled: bool) -> float:
@@ -54,67 +53,18 @@ def _reproduce(out: Path, env: dict[str, str], *, compiled: bool) -> float:
     return elapsed
 
 
-# A warm `smarthand reproduce --out OUT --force` whose stages are timed from inside (printed as JSON, seconds).
-_BREAKDOWN = r"""
-import json, sys, time
-t0 = time.perf_counter()
-import matplotlib.figure
-import smarthand.cli.main as main
-import smarthand.cli.reproduce as r
-from smarthand.control import gains
-from smarthand.simulation import grid, preparation
-t_imports = time.perf_counter() - t0
-spent = {}
-first = {}
-
-def timed(name, fn):
-    def wrapper(*args, **kwargs):
-        first.setdefault(name, (args, kwargs))
-        start = time.perf_counter()
-        try:
-            return fn(*args, **kwargs)
-        finally:
-            spent[name] = spent.get(name, 0.0) + time.perf_counter() - start
-    return wrapper
-
-study = r.run_study
-for name, attr in (("scenario: read and validate", "scenario_from_args"), ("scenario: read and validate", "check_ik"),
-                   ("LQR checks (warnings)", "lqr_warnings"), ("study", "run_study"), ("runs: CSV text", "csv_text"),
-                   ("figures: drawing", "_paper_figures"), ("figures: drawing", "_hand_figures"),
-                   ("report.html", "write_report")):
-    setattr(r, attr, timed(name, getattr(r, attr)))
-matplotlib.figure.Figure.savefig = timed("figures: PNG encoding", matplotlib.figure.Figure.savefig)
-start = time.perf_counter()
-code = main.main(sys.argv[1:])
-t_command = time.perf_counter() - start
-for memo in (preparation._reference, gains._riccati, preparation._memo_loop, grid.step_grid):
-    memo.cache_clear()
-args, kwargs = first["study"]
-start = time.perf_counter()
-study(*args, **{**kwargs, "progress": None})
-runs = time.perf_counter() - start
-spent["study: the runs (timed again in the same process, preparation memos emptied)"] = runs
-spent["study: first call only (compiled code loaded from the cache, imports on first use)"] = spent.pop("study") - runs
-spent["the rest of the command (output directory, printing; by difference)"] = t_command - sum(spent.values())
-spent["imports (smarthand's CLI, NumPy, Numba, Matplotlib)"] = t_imports
-print(json.dumps({"code": code, "spent": spent}))
-"""
-
-
-def warm_breakdown(out: Path, env: dict[str, str]) -> dict[str, float]:
-    """Where a warm compiled `smarthand reproduce` spends its wall time [s], stage by stage (see `_BREAKDOWN`)."""
-    import json
-
-    cmd = [sys.executable, "-c", _BREAKDOWN, "reproduce", "--out", str(out), "--force"]
-    proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeError(f"the reproduce breakdown failed ({proc.returncode}):\n{proc.stderr[-2000:]}")
-    result = json.loads(proc.stdout.strip().splitlines()[-1])
-    if result["code"] != 0:
-        raise RuntimeError(f"the reproduce breakdown's command exited with {result['code']}")
-    blank = [sys.executable, "-c", "pass"]
-    interpreter, _ = median_time(lambda: subprocess.run(blank, env=env, check=True), repeats=5)
-    return {"interpreter (python -c pass)": interpreter, **result["spent"]}
+# the stages of `smarthand reproduce` timed by `command_stages`: (label, module, function)
+_STAGES = [
+    ("scenario: read and validate", "smarthand.cli.reproduce", "scenario_from_args"),
+    ("scenario: read and validate", "smarthand.cli.reproduce", "check_ik"),
+    ("LQR checks (warnings)", "smarthand.cli.reproduce", "lqr_warnings"),
+    ("the study's runs", "smarthand.cli.reproduce", "run_study"),
+    ("runs: CSV text", "smarthand.cli.reproduce", "csv_text"),
+    ("figures: drawing", "smarthand.cli.reproduce", "_paper_figures"),
+    ("figures: drawing", "smarthand.cli.reproduce", "_hand_figures"),
+    ("figures: PNG encoding", "matplotlib.figure", "Figure.savefig"),
+    ("report.html", "smarthand.cli.reproduce", "write_report"),
+]
 
 
 def _q_columns(path: Path) -> np.ndarray:
@@ -145,7 +95,8 @@ def run(quick: bool = False) -> list[Row]:
             times[route, "warm1"] = _reproduce(tmp / route / "out1", env1, compiled=route == "compiled")
             print(f"  ... warm, one BLAS thread: {times[route, 'warm1']:.2f} s", flush=True)
             if route == "compiled":
-                spent = warm_breakdown(tmp / route / "out2", env)
+                argv = ["reproduce", "--out", str(tmp / route / "out2"), "--force"]
+                spent = command_stages(argv, _STAGES, repeat="the study's runs", env=env)
                 print("  where a warm compiled run goes (stages timed from inside a fresh Python):")
                 for stage, seconds in spent.items():
                     print(f"    {stage}: {seconds:.3f} s")

@@ -13,8 +13,10 @@ give the call on a finger never seen, its constant arrays built too):
 * the baseline a user would write: SciPy ``solve_ivp`` RK45 (rtol 1e-8, atol 1e-10) on the NumPy closed loop
   with its own DRE solve (``solve_ivp`` backwards, dense output) — the reference is the package's, built
   inside the timing;
-* the wall time of ``smarthand simulate`` (warm cache) in a fresh process, with where it goes (interpreter and
-  imports, the command itself);
+* the wall time of ``smarthand simulate`` (warm cache) in a fresh process, with where it goes (one more run
+  whose stages are timed from inside, `_common.command_stages`: the interpreter's start and exit, imports,
+  validation, the LQR checks, the run (its work, and the compiled code loaded from the cache on first use),
+  metrics and writing);
 * a batch of Monte Carlo runs (thumb + index, PID + LQR, masses and inertias +-10 %) in which every run
   stays within 1e-6 rad of its tight reference (checked on a sample), against the same runs one
   ``simulate_compiled`` at a time;
@@ -39,7 +41,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import Row, forget_models, forget_preparation, median_time, standalone  # noqa: E402
+from _common import Row, command_stages, forget_models, forget_preparation, median_time, standalone  # noqa: E402
 
 from smarthand.analysis.robustness import perturbed_runs, time_scaled  # noqa: E402
 from smarthand.control import error_dynamics, lqr_riccati  # noqa: E402
@@ -174,30 +176,36 @@ def bench_single(quick: bool) -> list[Row]:
     return rows
 
 
-# what `smarthand simulate` imports before it works: the command module and the stages under it
-_CLI_IMPORTS = "import smarthand.cli.main, smarthand.cli.simulate, smarthand.simulation, smarthand.analysis.study"
+# the stages of `smarthand simulate` timed by `command_stages`: (label, module, function)
+_SIMULATE_STAGES = [
+    ("scenario: read and validate", "smarthand.cli.simulate", "scenario_from_args"),
+    ("scenario: read and validate", "smarthand.cli.simulate", "check_finger"),
+    ("scenario: read and validate", "smarthand.cli.simulate", "check_ik"),
+    ("LQR checks (warnings)", "smarthand.analysis.study", "lqr_warnings"),
+    ("the run", "smarthand.simulation", "simulate_compiled"),
+    ("metrics", "smarthand.cli.simulate", "tracking_metrics"),
+    ("CSV text", "smarthand.cli.simulate", "csv_text"),
+    ("writing the CSV and its JSON", "smarthand.cli.simulate", "write_with_sidecar"),
+]
 
 
 def bench_cli(quick: bool, tmp: Path) -> list[Row]:
     env = dict(os.environ)
     out = tmp / "sim.csv"
-    cmd = [sys.executable, "-m", "smarthand", "simulate", "--finger", "index", "--controller", "lqr", "--force"]
+    argv = ["simulate", "--finger", "index", "--controller", "lqr", "--force", "--out", str(out)]
 
     def simulate():
-        subprocess.run([*cmd, "--out", str(out)], check=True, capture_output=True, env=env)
+        subprocess.run([sys.executable, "-m", "smarthand", *argv], check=True, capture_output=True, env=env)
 
     simulate()  # warm the cache
     reps = 3 if quick else 7
     t_sim, _ = median_time(simulate, repeats=reps, warmup=1)
     t_py, _ = median_time(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), repeats=reps)
-    t_imp, _ = median_time(
-        lambda: subprocess.run([sys.executable, "-c", _CLI_IMPORTS], check=True, env=env), repeats=reps
-    )
-    print(
-        f"  smarthand simulate (warm): {t_sim:.2f} s = interpreter {t_py:.2f} s + imports {t_imp - t_py:.2f} s "
-        f"+ command {t_sim - t_imp:.2f} s",
-        flush=True,
-    )
+    spent = command_stages(argv, _SIMULATE_STAGES, repeat="the run", env=env)
+    print(f"  smarthand simulate (warm): {t_sim:.2f} s; where one such run goes (stages timed from inside):")
+    for stage, seconds in spent.items():
+        print(f"    {stage}: {seconds:.3f} s")
+    print(f"    sum: {sum(spent.values()):.2f} s", flush=True)
     return [
         Row(
             "smarthand simulate --finger index --controller lqr, warm cache, wall time",
@@ -207,8 +215,7 @@ def bench_cli(quick: bool, tmp: Path) -> list[Row]:
             met=t_sim <= 1.5,
             baseline_name="python -c pass",
             baseline=t_py,
-            note=f"imports {t_imp - t_py:.2f} s; the command (validation, cache loading, run, writing) "
-            f"{t_sim - t_imp:.2f} s",
+            note="; ".join(f"{stage} {seconds:.3f} s" for stage, seconds in spent.items()),
         )
     ]
 

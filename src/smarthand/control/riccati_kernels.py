@@ -140,7 +140,7 @@ def _solve_nodes(Phis, A, Q, S, F, total, jmax, h0, tol):
     pos[0] = 0
     _copy2(F, Ps[0])
     _derivatives(Ps[0], A, Q, S, dPs[0], ddPs[0], W1, W2, W3)
-    m = 1
+    m = np.int64(1)  # an int64 from the start: one compiled variant of _grow3, not one for a literal 1 too
     j = 0
     at = 0
     worst = 0.0

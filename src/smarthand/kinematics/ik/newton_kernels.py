@@ -255,14 +255,19 @@ def newton_nodes(
     k = S.shape[1]
     theta = np.empty((m, k))
     theta_row = np.empty(k)
+    # one compiled variant of each callee: the first index as an int64 (not a literal 0), every start writable
+    first = np.int64(0)
+    start = np.empty(k)
     found = starts.shape[0] == 0
     if found:  # the first solution given in q[0]
-        ok, error[0], inside[0] = reached(base, L, lim, q, 0, targets[0], tolerance)
+        ok, error[0], inside[0] = reached(base, L, lim, q, first, targets[0], tolerance)
     for s in range(starts.shape[0]):
-        newton_path(base, L, S, starts[s], targets[:1], unit, damping, max_iterations, theta[:1])
-        if not wrapped_node(S, pinv, own, centre, box, slack, theta, 0, q[0], theta_row):
+        for b in range(k):
+            start[b] = starts[s, b]
+        newton_path(base, L, S, start, targets[:1], unit, damping, max_iterations, theta[:1])
+        if not wrapped_node(S, pinv, own, centre, box, slack, theta, first, q[0], theta_row):
             return 1
-        ok, error[0], inside[0] = reached(base, L, lim, q, 0, targets[0], tolerance)
+        ok, error[0], inside[0] = reached(base, L, lim, q, first, targets[0], tolerance)
         if ok:
             found = True
             break

@@ -249,6 +249,10 @@ def plant_acceleration(Mp, Np, S, L, dist):
         S[4, r] = v
 
 
+# the failure codes as int64 (a literal argument would compile a variant of `_fail` per code)
+FAIL_1, FAIL_2, FAIL_3 = np.int64(1), np.int64(2), np.int64(3)
+
+
 @njit(cache=True, error_model="numpy", _nrt=False)
 def _fail(fail, code, t, j, value):
     fail[0] = code
@@ -332,10 +336,10 @@ def _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kd
                 S[0, j] = y[2 * n + j] + c * kk[prev, 2 * n + j]
             for j in range(n):
                 if not np.isfinite(q[j]):
-                    return _fail(fail, 1, t, j, q[j])
+                    return _fail(fail, FAIL_1, t, j, q[j])
             for j in range(n):
                 if not np.isfinite(dq[j]):
-                    return _fail(fail, 2, t, j, dq[j])
+                    return _fail(fail, FAIL_2, t, j, dq[j])
             if sampled:
                 if st == 0:
                     if zoh or t >= t_next - tol:
@@ -350,7 +354,7 @@ def _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kd
                         control_law(S[7], S[8], S[0], nz, R, Kt, ki, fl, M, N, S[1], B[slot])
                         for j in range(n):
                             if not abs(B[slot, j]) <= max_torque:
-                                return _fail(fail, 3, t, j, B[slot, j])
+                                return _fail(fail, FAIL_3, t, j, B[slot, j])
                         Bt[slot] = t + delay
                         pushed += 1
                         while period > 0.0 and t_next <= t + tol:  # (zoh: every step)
@@ -382,7 +386,7 @@ def _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kd
                     control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
                     for j in range(n):
                         if not abs(S[2, j]) <= max_torque:
-                            return _fail(fail, 3, t, j, S[2, j])
+                            return _fail(fail, FAIL_3, t, j, S[2, j])
             else:
                 # continuous: the law at every stage, from the true state, M, N of the model and Mp, Np of the plant
                 if same:
@@ -396,7 +400,7 @@ def _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kd
                 control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
                 for j in range(n):
                     if not abs(S[2, j]) <= max_torque:
-                        return _fail(fail, 3, t, j, S[2, j])
+                        return _fail(fail, FAIL_3, t, j, S[2, j])
                     if CONDITIONS:
                         S[2, j] = min(max(S[2, j], -lim), lim)
             if not exact:
