@@ -70,7 +70,8 @@ def forget_models() -> None:
     from smarthand.kinematics.ik import newton
 
     forget_preparation()
-    for memo in (newton._constants, newton._starts, newton._own_arrays, differential._coupling, torque_bound._constants):
+    memos = (newton._constants, newton._starts, newton._own_arrays, differential._coupling, torque_bound._constants)
+    for memo in memos:
         memo.cache_clear()
 
 

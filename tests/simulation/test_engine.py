@@ -338,7 +338,8 @@ def test_exact_linearization_shortcut_equals_integrating_the_plant(short_paper, 
     # With the plant equal to the model the ideal kernel integrates ddq = ddq_d - u and evaluates M, N only at
     # the output samples; a plant one ulp away takes the full route (M, N of both and the LDL solve at every stage).
     fast = simulate_compiled(short_paper, "index", controller, reference=refs["index"])
-    full = simulate_compiled(short_paper, "index", controller, reference=refs["index"], plant=_nudged(short_paper, "index"))
+    nudged = _nudged(short_paper, "index")
+    full = simulate_compiled(short_paper, "index", controller, reference=refs["index"], plant=nudged)
     np.testing.assert_allclose(fast.q, full.q, rtol=0, atol=1e-12)
     np.testing.assert_allclose(fast.tau, full.tau, rtol=1e-10, atol=1e-12)
 
@@ -355,7 +356,8 @@ def test_exact_linearization_shortcut_stops_where_the_full_integration_does(shor
         outcome = []
         for plant in (None, _nudged(short_paper, finger)):
             try:
-                simulate_compiled(short_paper, finger, "lqr", reference=refs[finger], plant=plant, max_torque=factor * peak)
+                limit = factor * peak
+                simulate_compiled(short_paper, finger, "lqr", reference=refs[finger], plant=plant, max_torque=limit)
                 outcome.append("ok")
             except SimulationDivergedError as exc:
                 outcome.append(re.search(r"at t = \S+ s: tau_\d", str(exc)).group())

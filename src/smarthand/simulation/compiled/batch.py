@@ -14,8 +14,8 @@ from smarthand._validation import SmarthandError
 from smarthand.control.controllers import CONTROLLERS, compiled_outer_loop
 from smarthand.control.laws import CompiledOuterLoop
 from smarthand.dynamics.finger_dynamics import engine_parameters
-from smarthand.dynamics.torque_bound import torque_bound
 from smarthand.dynamics.spatial_codegen import n_spatial_parameters
+from smarthand.dynamics.torque_bound import torque_bound
 from smarthand.models.conditions import Conditions
 from smarthand.models.finger import Finger
 from smarthand.models.scenario import Scenario
