@@ -54,7 +54,7 @@ def forget_preparation() -> None:
     What depends on the scenario's motion, horizon and weights: the references, the Riccati solutions, the
     linearized loops (the step check) and the step grids. What stays is what belongs to the model, as the
     compiled code does: the kernels loaded once per process and each finger's constant arrays (the Newton IK's
-    coupling and starts, the torque bound, about 0.1 ms per finger the first time: `forget_models` forgets them too).
+    coupling and starts, the torque bound: about 0.25 ms for the index the first time; `forget_models` forgets them).
     """
     from smarthand.control import gains
     from smarthand.simulation import grid, preparation
@@ -128,8 +128,11 @@ def command_stages(
     module is imported first: its import counts as the command's). The stage labelled `repeat` (the runs) is
     called again in the same process with every preparation memo emptied: that time is "the work", the
     difference is what only its first call pays (loading the compiled code from the cache, imports on first
-    use). Also: the interpreter's start and exit, the imports, and the rest of the command by difference. The
-    values add up to the command's wall time in that process, the repeat left out.
+    use, and each finger's constant arrays). The repeat also pays what an earlier stage had memoised for it
+    (the LQR checks' Riccati solve, about 0.5 ms a finger), so "the work" is that much larger and "first call
+    only" that much smaller than in the command. Also: the interpreter's start and exit, the imports, and the
+    rest of the command by difference. The values add up to the command's wall time in that process, the
+    repeat left out.
     """
     import json
     import sys

@@ -47,7 +47,7 @@ from smarthand.analysis.robustness import perturbed_runs, time_scaled  # noqa: E
 from smarthand.control import error_dynamics, lqr_riccati  # noqa: E402
 from smarthand.dynamics.numeric import mass_matrix_and_bias  # noqa: E402
 from smarthand.models import default_scenario  # noqa: E402
-from smarthand.simulation import scenario_reference, simulate_scenario  # noqa: E402
+from smarthand.simulation import preparation, scenario_reference, simulate_scenario  # noqa: E402
 from smarthand.simulation.compiled import BatchRun, prepare_run, simulate_batch, simulate_compiled  # noqa: E402
 from smarthand.simulation.grid import step_grid  # noqa: E402
 from smarthand.simulation.preparation import transient_rate  # noqa: E402
@@ -137,7 +137,9 @@ def bench_single(quick: bool) -> list[Row]:
         for dt in times:
             ref = scenario_reference(sc, finger)
 
-            def prepare(dt=dt, ref=ref, finger=finger):
+            def prepare(dt=dt, ref=ref, finger=finger):  # the reference and Riccati reused, nothing else
+                preparation._memo_loop.cache_clear()
+                step_grid.cache_clear()
                 return prepare_run(
                     sc, finger, "lqr", dt=dt, reference=ref, ik=None, dt_out=None, sampling="stage", plant=None,
                     plant_gravity=None, max_torque=1e3, conditions=None,
@@ -146,7 +148,9 @@ def bench_single(quick: bool) -> list[Row]:
             t_prepare, _ = median_time(prepare, repeats=reps, warmup=1)
             t_loop, _ = median_time(prepare().run, repeats=reps, warmup=1)
             breakdown[dt] = (t_prepare, t_loop)
-        t_user, _ = median_time(lambda f=finger: user_scipy_baseline(sc, f), repeats=2 if quick else 3, warmup=0)
+        t_user, _ = median_time(  # the reference built inside the timing too (the memo emptied first)
+            lambda f=finger: (_fresh(), user_scipy_baseline(sc, f)), repeats=2 if quick else 3, warmup=0
+        )
         err_user = float(np.max(np.abs(user_scipy_baseline(sc, finger) - tight)))
         print(
             f"  {finger}: within {TOLERANCE:g} rad from dt = {dt_ok * 1e3:g} ms ({errors[dt_ok]:.1e} rad); "

@@ -44,6 +44,24 @@ def test_the_bound_holds_at_random_states(finger):
     assert worst > 0.5  # and close: the largest |tau| / bound seen was 0.87-0.98 per finger
 
 
+@pytest.mark.parametrize("finger", FINGERS, ids=lambda f: f"{type(f).__name__}-{f.name}")
+def test_the_bound_holds_where_the_rates_alone_make_the_torque(finger):
+    # no acceleration, no gravity: the Coriolis and centrifugal torques against the 2 V^2 term, which the states
+    # above rarely probe; it is loose here (the largest |tau| / bound seen: 0.075-0.115 per finger)
+    rng = np.random.default_rng(8)
+    n = finger.n_joints
+    lo, hi = finger.limits_array.T
+    bound = torque_bound(finger, 0.0)
+    worst = 0.0
+    for _ in range(400):
+        q = rng.uniform(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo))
+        dq = rng.standard_normal(n) * 10.0 ** rng.uniform(-1, 2)
+        tau = np.abs(_torque(finger, q, dq, np.zeros(n), 0.0 if isinstance(finger, Finger) else np.zeros(3))).max()
+        assert tau <= bound(dq, np.zeros(n)), (q, dq)
+        worst = max(worst, tau / bound(dq, np.zeros(n)))
+    assert worst > 0.05
+
+
 def test_the_bound_is_attained_by_one_link_at_rest_level():
     # one link, horizontal (q = 0), at rest: tau = (m c^2 + I) ddq + m g c, which is the bound itself
     link = Finger("one", lengths=(0.05,), masses=(0.02,), inertias=(4e-6,), joint_limits=((-1.0, 1.0),), com=(0.03,))

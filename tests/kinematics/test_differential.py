@@ -172,6 +172,19 @@ def test_joint_accelerations_refuse_a_of_the_wrong_shape():
         joint_accelerations(paper_index(), Q3, np.zeros(3), np.zeros((4, 2)))
 
 
+def test_joint_accelerations_broadcast_q_against_dq_or_name_both():
+    # one posture, five rates: each row is the call on that row alone; shapes that do not broadcast are refused
+    dq = np.linspace(-0.2, 0.3, 15).reshape(5, 3)
+    a = np.linspace(-0.01, 0.02, 10).reshape(5, 2)
+    ddq = joint_accelerations(paper_index(), Q3, dq, a)
+    for i in range(5):
+        np.testing.assert_array_equal(ddq[i], joint_accelerations(paper_index(), Q3, dq[i], a[i]))
+    with pytest.raises(SmarthandError, match=r"`dq` of shape \(5, 3\) must broadcast against `q` of shape \(4, 3\)"):
+        joint_accelerations(paper_index(), np.tile(Q3, (4, 1)), dq, np.zeros((4, 2)))
+    with pytest.raises(SmarthandError, match=r"`a` must have shape \(5, 2\) to match `q`, got \(2,\)"):
+        joint_accelerations(paper_index(), Q3, dq, np.zeros(2))
+
+
 def test_joint_velocities_at_a_straight_finger_name_the_configuration():
     with pytest.raises(
         SingularConfigurationError,

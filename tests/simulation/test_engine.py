@@ -346,21 +346,30 @@ def test_exact_linearization_shortcut_equals_integrating_the_plant(short_paper, 
 
 @pytest.mark.parametrize("finger", ["thumb", "index"])
 def test_exact_linearization_shortcut_stops_where_the_full_integration_does(short_paper, refs, finger):
-    # max_torque around the run's recorded peak torque: the shortcut checks it at every stage by the model's
-    # torque bound, and through the torque itself where the bound does not clear it (here during the initial
-    # transient: the bound is at least the gravity term, 0.027 N m for the thumb, 0.039 for the index); its
-    # verdict, success or the time and joint of the failure, is the full integration's
-    peak = float(np.abs(simulate_compiled(short_paper, finger, "lqr", reference=refs[finger]).tau).max())
-    verdicts = set()
-    for factor in (0.5, 0.9, 0.99, 1.0, 1.01, 1.1, 2.0):
-        outcome = []
-        for plant in (None, _nudged(short_paper, finger)):
-            try:
-                limit = factor * peak
-                simulate_compiled(short_paper, finger, "lqr", reference=refs[finger], plant=plant, max_torque=limit)
-                outcome.append("ok")
-            except SimulationDivergedError as exc:
-                outcome.append(re.search(r"at t = \S+ s: tau_\d", str(exc)).group())
-        assert outcome[0] == outcome[1], factor
-        verdicts.add(outcome[0] == "ok")
-    assert verdicts == {True, False}  # both outcomes were tested
+    # a short kick of the desired acceleration between two output samples (dt_out 0.1 s, the kick within
+    # 0.5005-0.5025 s): the shortcut computes no torque there unless the model's torque bound fails to clear
+    # max_torque; its verdict, success or the time and joint of the failure, must be the full integration's
+    # (a plant one ulp away), for kicks of 100-400 rad/s^2 and limits of 0.04-0.1 N m. A bound 0.7 times too
+    # small lets some of these runs through that the full integration stops (checked when this was written).
+    def kicked(size):
+        def ref(t):
+            q, dq, ddq = refs[finger](t)
+            t = np.asarray(t)[..., None]
+            return q, dq, np.where((t > 0.5005) & (t < 0.5025), ddq + size, ddq)
+
+        return ref
+
+    outcomes = []
+    for size in (100.0, 200.0, 400.0):
+        for limit in (0.04, 0.06, 0.1):
+            outcome = []
+            for plant in (None, _nudged(short_paper, finger)):
+                kwargs = dict(reference=kicked(size), plant=plant, max_torque=limit, dt_out=0.1)
+                try:
+                    simulate_compiled(short_paper, finger, "lqr", **kwargs)
+                    outcome.append("ok")
+                except SimulationDivergedError as exc:
+                    outcome.append(re.search(r"at t = \S+ s: tau_\d", str(exc)).group())
+            assert outcome[0] == outcome[1], (size, limit)
+            outcomes.append(outcome[0])
+    assert "ok" in outcomes and any(o.startswith("at t = 0.501 s") for o in outcomes)  # both, one between samples

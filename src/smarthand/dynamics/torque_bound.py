@@ -65,7 +65,21 @@ class TorqueBound:
     gravity: float
 
     def __call__(self, dq: ArrayLike, ddq: ArrayLike) -> float:
-        """The bound [N m] at joint rates `dq` [rad/s] and accelerations `ddq` [rad/s^2], each shape (n,)."""
+        r"""The bound at a motion, for every posture.
+
+        Parameters
+        ----------
+        dq : array_like, shape (n,)
+            Joint rates [rad/s].
+        ddq : array_like, shape (n,)
+            Joint accelerations [rad/s^2].
+
+        Returns
+        -------
+        float
+            :math:`c_I (\lVert \ddot q \rVert_1 + 2 \lVert \dot q \rVert_1^2) + c_G` [N m], at least every
+            :math:`|\tau_j|`.
+        """
         v = float(np.sum(np.abs(dq)))
         return self.inertial * (float(np.sum(np.abs(ddq))) + 2.0 * v * v) + self.gravity
 

@@ -65,12 +65,13 @@ def _planar(finger: Finger, q, v, a, dq=None, *, mode: int) -> tuple[NDArray[np.
     n = finger.n_joints
     q = _joints(finger, q)
     batch = q.shape[:-1]
-    if mode == 2:
+    if mode == 2:  # q and dq broadcast against each other
         dq = _joints(finger, dq, "dq")
-        shape = np.broadcast_shapes(batch, dq.shape[:-1]) + (2,)
-        if a.shape != shape:
-            raise SmarthandError(f"`a` must have shape {shape} to match `q`, got {a.shape}")
-        dq = np.broadcast_to(dq, q.shape)
+        try:
+            batch = np.broadcast_shapes(batch, dq.shape[:-1])
+        except ValueError:
+            raise SmarthandError(f"`dq` of shape {dq.shape} must broadcast against `q` of shape {q.shape}") from None
+        q, dq = np.broadcast_to(q, batch + (n,)), np.broadcast_to(dq, batch + (n,))
     rhs, name = (a, "a") if mode == 2 else (v, "v")
     if rhs.shape != batch + (2,):
         raise SmarthandError(f"`{name}` must have shape {batch + (2,)} to match `q`, got {rhs.shape}")

@@ -2,8 +2,9 @@
 
 This file is not imported as a module: `smarthand.kinematics.differential` copies its text into a generated
 module in the on-disk cache (`smarthand._cache`) and compiles it there with ``numba.njit(cache=True)``. Each
-operation is the one NumPy performs in `smarthand.kinematics.forward` (the same sums in the same order), so
-the rates agree with the vectorised formulas to round-off (in practice bit for bit).
+operation follows `smarthand.kinematics.forward` (the same sums in the same order), so the rates agree with
+the vectorised formulas to round-off, not bit for bit (on random states up to 1.4e-15 relative in the
+rates; the reference's nodes within 2.2e-16 rad in q, 6e-14 relative in q-dot, 3e-14 in q-double-dot).
 """
 
 import numpy as np

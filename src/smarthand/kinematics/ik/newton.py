@@ -186,13 +186,20 @@ def _constants(finger: Finger) -> tuple:
     return (*arrays, own)
 
 
-_NO_STARTS = np.empty((0, 8))  # `newton_nodes` with the first solution given
+_NO_STARTS = np.empty((0, 8))  # `newton_nodes` with the first solution given; read only as `_starts`' arrays
+_NO_STARTS.flags.writeable = False  # are (one compiled variant of `newton_nodes`)
 
 
 @lru_cache(maxsize=64)
 def _own_arrays(own: tuple) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """`_constants`' own joints as the arrays of the compiled route: their indices and their limits' centres."""
-    return np.array([i for i, _ in own], dtype=np.int64), np.array([c for _, c in own], dtype=float)
+    """`_constants`' own joints as the arrays of the compiled route: their indices and their limits' centres.
+
+    Shared by every caller, so read only.
+    """
+    arrays = np.array([i for i, _ in own], dtype=np.int64), np.array([c for _, c in own], dtype=float)
+    for a in arrays:
+        a.flags.writeable = False
+    return arrays
 
 
 @lru_cache(maxsize=64)

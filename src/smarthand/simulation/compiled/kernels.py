@@ -33,8 +33,8 @@ integrates that, and evaluates M and N only where the torque is recorded (the fi
 output step). ``max_torque`` is checked at every stage all the same, as in the full integration: by the
 model's posture-free bound :math:`|\tau| \le c_I (\lVert a \rVert_1 + 2 \lVert \dot q \rVert_1^2) + c_G`
 (``tb``, `smarthand.dynamics.torque_bound`), a few operations, and through the torque itself where that
-bound does not clear the limit (a non-finite command included). Any other plant is integrated through its
-own dynamics at every stage.
+bound does not clear the limit or is not finite (a non-finite command, an overflow). Any other plant is
+integrated through its own dynamics at every stage.
 With ``feedback_linearized`` off (``cond[Cond.FEEDBACK_LINEARIZED] = 0``) the torque is the outer loop's
 output itself, :math:`\tau = -u` (a model-free PID). ``cond`` also carries the
 realistic conditions (see `run`): sampled-data control with a delay, sensor
@@ -374,14 +374,15 @@ def _integrate(ts, out_steps, y, pp, pm, tb, same, rt, rV, rdV, rddV, kt, kV, kd
                 # the plant is the model: M ddq = (M a + N) - N, so ddq = a (eqs. 25, 32). The torque is
                 # computed where it is recorded (the output samples); at the other stages max_torque is checked
                 # by the model's posture-free bound |tau| <= tb0 (A + 2 V^2) + tb1 (A, V: 1-norms of a, dq), and
-                # the torque itself is computed and checked only where the bound does not clear the limit
+                # the torque itself is computed and checked only where a finite bound does not clear the limit
                 outer_law(q, dq, S[0], nz, R, Kt, ki, fl, S[1])
                 a1 = 0.0
                 v1 = 0.0
                 for j in range(n):
                     a1 += abs(S[1, j])
                     v1 += abs(dq[j])
-                if not (np.isfinite(a1) and tb[0] * (a1 + 2.0 * v1 * v1) + tb[1] <= max_torque):
+                bound = tb[0] * (a1 + 2.0 * v1 * v1) + tb[1]  # inf or NaN where a is not finite or it overflows
+                if not (bound <= max_torque and bound < np.inf):
                     mass_matrix_and_bias(q, dq, pm, M, N)
                     control_law(q, dq, S[0], nz, R, Kt, ki, fl, M, N, S[1], S[2])
                     for j in range(n):

@@ -432,10 +432,11 @@ def simulate_compiled(
         Gravity's magnitude on a finger plant [m/s^2], along the finger's ``gravity_direction``; default the
         scenario's.
     max_torque : float
-        A commanded torque of larger magnitude [N m] is treated as divergence: checked at every RK4 stage,
-        and, when the plant is the controller's model (no conditions, feedback linearization: the loop is
-        then integrated as exactly linearized, see `kernels.py`), where the torque is recorded: at every
-        output sample (``dt_out``; a non-finite torque still at every stage).
+        A commanded torque of larger magnitude [N m] is treated as divergence: checked at every RK4 stage.
+        When the plant is the controller's model (no conditions, feedback linearization: the loop is then
+        integrated as exactly linearized, see `kernels.py`), the torque is computed where it is recorded
+        (the output samples) and, at the other stages, wherever the model's torque bound
+        (`smarthand.dynamics.torque_bound`) does not clear the limit: the verdict is the same.
     conditions : Conditions, optional
         Realistic conditions (`smarthand.models.conditions`); default the scenario's. With
         sampled-data control the step is shortened to divide the control period; samples and
