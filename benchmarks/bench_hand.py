@@ -23,8 +23,8 @@ its baselines are interleaved, so that all see the same load of the shared machi
   - Pinocchio's Python bindings, ``pin.crba`` + ``pin.nonLinearEffects``, in a Python loop.
 
 * **The anatomical hand, 20 joints, end to end**: from ``load_scenario(None, preset="anatomical")`` with the
-  memo of references and Riccati solutions emptied before every repeat (as ``bench_user.py`` does: the call
-  pays for the inverse kinematics along the paths and the Riccati solve; the compiled code is
+  every memo of the preparation emptied before every repeat (``_common.forget_preparation``, as ``bench_user.py``
+  does: the call pays for the inverse kinematics along the paths and the Riccati solve; the compiled code is
   loaded from the on-disk cache), all five fingers under the finite-time LQR, 20 s, the default RK4 1 ms:
   (a) one ``simulate_batch``, (b) five ``simulate_compiled`` calls; with a breakdown (scenario, reference,
   Riccati, loop, other). The baseline, written as a user would, per finger, end to end as well: the
@@ -75,9 +75,6 @@ CXX = os.environ.get("CXX", "g++")
 CXX_FLAGS = ("-std=c++17", "-O2", "-DNDEBUG")
 SOURCE = HERE / "pinocchio_dynamics.cpp"
 AGREEMENT = 1e-10  # relative: smarthand's M, b against the C++ program's
-
-
-_fresh = forget_preparation
 
 
 def _relative(a, b) -> float:
@@ -416,13 +413,13 @@ def bench_dynamics(quick: bool) -> list[Row]:
 
 
 def _hand_batch():
-    _fresh()
+    forget_preparation()
     sc = load_scenario(None, preset=PRESET)
     return simulate_batch([BatchRun(sc, name, "lqr") for name in sc.fingers])
 
 
 def _hand_serial():
-    _fresh()
+    forget_preparation()
     sc = load_scenario(None, preset=PRESET)
     return [simulate_compiled(sc, name, "lqr") for name in sc.fingers]
 
@@ -529,7 +526,7 @@ def user_lsoda_pinocchio(scenario, finger_name, *, rtol=1e-8, atol=1e-10, own_re
 
 
 def _hand_user(own_reference: bool = False):
-    _fresh()
+    forget_preparation()
     sc = load_scenario(None, preset=PRESET)
     return {name: user_lsoda_pinocchio(sc, name, own_reference=own_reference) for name in sc.fingers}
 
@@ -599,9 +596,11 @@ def bench_hand(quick: bool) -> list[Row]:
     t_batch, t_serial = statistics.median(all_batch), statistics.median(all_serial)
     # components, each timed alone (medians)
     t_load, _ = median_time(lambda: load_scenario(None, preset=PRESET), repeats=reps)
-    t_ref, _ = median_time(lambda: (_fresh(), [scenario_reference(sc, k) for k in names]), repeats=reps)
-    t_ric, _ = median_time(lambda: (_fresh(), [lqr_riccati(sc, k, solver="fast") for k in names]), repeats=reps)
-    t_ric1, _ = median_time(lambda: (_fresh(), lqr_riccati(sc, names[0], solver="fast")), repeats=reps)
+    t_ref, _ = median_time(lambda: (forget_preparation(), [scenario_reference(sc, k) for k in names]), repeats=reps)
+    t_ric, _ = median_time(
+        lambda: (forget_preparation(), [lqr_riccati(sc, k, solver="fast") for k in names]), repeats=reps
+    )
+    t_ric1, _ = median_time(lambda: (forget_preparation(), lqr_riccati(sc, names[0], solver="fast")), repeats=reps)
     for k in names:  # memo warm: the batch below reuses every reference and Riccati solution
         scenario_reference(sc, k)
         lqr_riccati(sc, k, solver="fast")

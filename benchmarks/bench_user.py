@@ -57,9 +57,6 @@ STEPS = (1e-2, 5e-3, 2.5e-3, 2e-3, 1e-3)  # candidate RK4 steps, largest first (
 GRADED_STARTS = (1e-2, 2e-3, 1e-3, 5e-4, 2.5e-4)  # candidate first steps of a grid graded up to 10 ms
 
 
-_fresh = forget_preparation
-
-
 def _tight(scenario, finger, controller, plant=None):
     tight = replace(scenario, rtol=1e-12, atol=1e-14)
     if plant is None:
@@ -121,7 +118,7 @@ def bench_single(quick: bool) -> list[Row]:
         for dt in sorted({dt_ok, 1e-3}, reverse=True):
 
             def call(dt=dt, finger=finger):
-                _fresh()
+                forget_preparation()
                 return simulate_compiled(sc, finger, "lqr", dt=dt)
 
             times[dt], _ = median_time(call, repeats=reps, warmup=2)
@@ -131,8 +128,12 @@ def bench_single(quick: bool) -> list[Row]:
                 return simulate_compiled(sc, finger, "lqr", dt=dt)
 
             firsts[dt], _ = median_time(first, repeats=reps, warmup=2)
-        t_ref, _ = median_time(lambda f=finger: (_fresh(), scenario_reference(sc, f)), repeats=reps, warmup=1)
-        t_ric, _ = median_time(lambda f=finger: (_fresh(), lqr_riccati(sc, f, solver="fast")), repeats=reps, warmup=1)
+        t_ref, _ = median_time(
+            lambda f=finger: (forget_preparation(), scenario_reference(sc, f)), repeats=reps, warmup=1
+        )
+        t_ric, _ = median_time(
+            lambda f=finger: (forget_preparation(), lqr_riccati(sc, f, solver="fast")), repeats=reps, warmup=1
+        )
         breakdown = {}
         for dt in times:
             ref = scenario_reference(sc, finger)
@@ -149,7 +150,7 @@ def bench_single(quick: bool) -> list[Row]:
             t_loop, _ = median_time(prepare().run, repeats=reps, warmup=1)
             breakdown[dt] = (t_prepare, t_loop)
         t_user, _ = median_time(  # the reference built inside the timing too (the memo emptied first)
-            lambda f=finger: (_fresh(), user_scipy_baseline(sc, f)), repeats=2 if quick else 3, warmup=0
+            lambda f=finger: (forget_preparation(), user_scipy_baseline(sc, f)), repeats=2 if quick else 3, warmup=0
         )
         err_user = float(np.max(np.abs(user_scipy_baseline(sc, finger) - tight)))
         print(
@@ -265,7 +266,7 @@ def bench_batch(quick: bool) -> list[Row]:
             simulate_batch(rs[:4], **grids[c][kind][0])
 
         def batch(kind=kind):
-            _fresh()  # each repeat builds its references and Riccati solutions, as a user's first call does
+            forget_preparation()  # each repeat builds its references and Riccati solutions, as a user's first call does
             return sum(len(simulate_batch(rs, **grids[c][kind][0])) for c, rs in runs.items())
 
         t, _ = median_time(batch, repeats=3 if quick else 5, warmup=1)
@@ -324,7 +325,7 @@ def bench_sweep(quick: bool) -> list[Row]:
     durations = np.linspace(0.4, 20.0, 100)
 
     def sweep():
-        _fresh()
+        forget_preparation()
         scenarios = [time_scaled(sc, float(d)) for d in durations]
         return simulate_batch([BatchRun(s, f, "lqr") for s in scenarios for f in ("thumb", "index")])
 
@@ -333,7 +334,7 @@ def bench_sweep(quick: bool) -> list[Row]:
     res = sweep()
 
     def serial():
-        _fresh()
+        forget_preparation()
         for d in durations[::10]:
             s = time_scaled(sc, float(d))
             for f in ("thumb", "index"):

@@ -466,9 +466,10 @@ def _run_chunk(items, refs, conds, chunk, outers, n, spatial, grids, module, zoh
         kis[row] = outer.K_I
         nzs[row] = outer.n_internal
         y0s[row, : 2 * n] = np.concatenate([setup.initial_q, setup.initial_dq])
-        pms[row] = engine_parameters(setup.finger, sc.gravity_vector(r.finger))
-        tbs[row] = torque_bound(setup.finger, sc.gravity_vector(r.finger)).vector
-        pps[row] = plant_vector(r.plant, setup.finger, sc.gravity_vector(r.finger), conds[i], f"runs[{i}].plant")
+        gravity = sc.gravity_vector(r.finger)
+        pms[row] = engine_parameters(setup.finger, gravity)
+        tbs[row] = torque_bound(setup.finger, gravity).vector
+        pps[row] = plant_vector(r.plant, setup.finger, gravity, conds[i], f"runs[{i}].plant")
         cvs[row] = condition_vector(conds[i], outer)
         same[row] = bool(np.array_equal(pps[row], pms[row]))
         res_off[row] = samples

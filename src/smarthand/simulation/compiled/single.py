@@ -360,7 +360,8 @@ def prepare_run(
     )
     check_compiled_run(scenario, finger_name, controller_name, conditions=cond, grid=grid, zoh=zoh, reference=ref)
     outer = compiled_outer_loop(controller_name, scenario, finger_name)
-    pm = engine_parameters(setup.finger, scenario.gravity_vector(finger_name))
+    gravity = scenario.gravity_vector(finger_name)
+    pm = engine_parameters(setup.finger, gravity)
     g_plant = scenario.gravity if plant_gravity is None else float(plant_gravity)
     pp = plant_vector(plant, setup.finger, g_plant * np.array(setup.gravity_direction), cond, "plant")
     y0 = np.concatenate([setup.initial_q, setup.initial_dq, np.zeros(n)])
@@ -373,7 +374,7 @@ def prepare_run(
         y0=y0,
         pp=pp,
         pm=pm,
-        tb=torque_bound(setup.finger, scenario.gravity_vector(finger_name)).vector,
+        tb=torque_bound(setup.finger, gravity).vector,
         same=bool(np.array_equal(pp, pm)),
         zoh=zoh,
         max_torque=max_torque,
